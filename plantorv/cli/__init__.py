@@ -1,0 +1,1 @@
+"""The ``plantorv`` command line: the only place where layers are wired together."""

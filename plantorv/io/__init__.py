@@ -1,0 +1,1 @@
+"""Files on disk: images, rigs, scenes; all writes are atomic."""

@@ -1,0 +1,1 @@
+"""Knowledge layer: scene → clingo facts and derived relations; instruction → goal atoms."""

@@ -1,0 +1,1 @@
+"""Shipped rig presets (YAML) and label lists."""

@@ -1,0 +1,105 @@
+"""Backend registry: (kind, name) → (module path, class name), imported only when used.
+
+The table below is the single place where a backend is made known. Importing this module imports no
+backend; :func:`load` imports one, and :func:`availability` says why one cannot load (missing package,
+missing file, no endpoint) instead of dropping it silently. ``plantorv backends`` prints the table.
+
+A backend class may define a classmethod ``check_available() -> str | None`` that returns a reason when
+it cannot run here (e.g. an environment variable or a model file is missing); ``None`` means ready.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+from typing import Any
+
+from plantorv.errors import BackendUnavailableError, UnknownBackendError
+
+KINDS = ("segmenter", "annotator", "depth", "goal-parser", "planner", "robot")
+
+
+@dataclass(frozen=True, slots=True)
+class BackendSpec:
+    kind: str
+    name: str
+    module: str
+    cls: str
+    summary: str
+    default: bool = False
+
+
+# kind, name, module, class, summary, default. Later layers add their rows here.
+_TABLE: tuple[BackendSpec, ...] = (
+)
+
+_EXTRA: dict[tuple[str, str], BackendSpec] = {}
+
+
+def register(spec: BackendSpec) -> None:
+    """Add a backend at run time (plugins, tests). Replaces one of the same kind and name."""
+    if spec.kind not in KINDS:
+        raise UnknownBackendError(f"unknown backend kind {spec.kind!r}; kinds: {', '.join(KINDS)}")
+    _EXTRA[(spec.kind, spec.name)] = spec
+
+
+def specs(kind: str | None = None) -> list[BackendSpec]:
+    """Every registered backend (of one kind), table order, run-time additions last."""
+    merged: dict[tuple[str, str], BackendSpec] = {(s.kind, s.name): s for s in _TABLE}
+    merged.update(_EXTRA)
+    out = list(merged.values())
+    return [s for s in out if kind is None or s.kind == kind]
+
+
+def names(kind: str) -> list[str]:
+    return [s.name for s in specs(kind)]
+
+
+def default_name(kind: str) -> str:
+    for s in specs(kind):
+        if s.default:
+            return s.name
+    raise UnknownBackendError(f"no default {kind} backend is registered")
+
+
+def get_spec(kind: str, name: str) -> BackendSpec:
+    if kind not in KINDS:
+        raise UnknownBackendError(f"unknown backend kind {kind!r}; kinds: {', '.join(KINDS)}")
+    for s in specs(kind):
+        if s.name == name:
+            return s
+    known = ", ".join(names(kind)) or "none"
+    raise UnknownBackendError(f"unknown {kind} backend {name!r}; choose one of: {known}")
+
+
+def load(kind: str, name: str) -> Any:
+    """Import and return the backend class; a missing dependency becomes a one-line error."""
+    spec = get_spec(kind, name)
+    try:
+        module = importlib.import_module(spec.module)
+    except ImportError as exc:
+        raise BackendUnavailableError(
+            f"{kind} backend {name!r} cannot load: {exc}; install the missing package"
+        ) from exc
+    try:
+        return getattr(module, spec.cls)
+    except AttributeError as exc:
+        raise BackendUnavailableError(
+            f"{kind} backend {name!r}: module {spec.module} has no class {spec.cls}"
+        ) from exc
+
+
+def availability(spec: BackendSpec) -> str | None:
+    """``None`` when the backend can be used here, else the reason it cannot."""
+    try:
+        cls = load(spec.kind, spec.name)
+    except BackendUnavailableError as exc:
+        return str(exc)
+    check = getattr(cls, "check_available", None)
+    if callable(check):
+        try:
+            reason = check()
+        except Exception as exc:  # a broken check must not break the listing
+            return f"availability check failed: {exc}"
+        return str(reason) if reason else None
+    return None

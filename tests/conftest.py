@@ -1,0 +1,43 @@
+"""Shared fixtures: run the real CLI in-process and capture what it prints."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from collections.abc import Callable
+
+import pytest
+
+from plantorv.cli.app import run
+
+
+@dataclass
+class CliResult:
+    code: int
+    out: str
+    err: str
+
+    @property
+    def error_line(self) -> str:
+        lines = [ln for ln in self.err.splitlines() if ln.strip()]
+        return lines[-1] if lines else ""
+
+
+@pytest.fixture
+def cli(capsys: pytest.CaptureFixture[str]) -> Callable[..., CliResult]:
+    def _run(*args: str) -> CliResult:
+        capsys.readouterr()
+        code = run([str(a) for a in args])
+        captured = capsys.readouterr()
+        return CliResult(code, captured.out, captured.err)
+
+    return _run
+
+
+def assert_one_line_error(result: CliResult, *needles: str) -> None:
+    """Exit 2, exactly one line on stderr naming every needle, no traceback."""
+    assert result.code == 2, (result.code, result.out, result.err)
+    lines = [ln for ln in result.err.splitlines() if ln.strip()]
+    assert len(lines) == 1, result.err
+    assert "Traceback" not in result.err
+    for n in needles:
+        assert n in lines[0], (n, lines[0])

@@ -26,8 +26,10 @@ def backends(
 
     from plantorv import registry
 
-    if kind is not None:
-        registry.get_spec(kind, "") if kind not in registry.KINDS else None
+    if kind is not None and kind not in registry.KINDS:
+        from plantorv.errors import UnknownBackendError
+
+        raise UnknownBackendError(f"unknown backend kind {kind!r}; kinds: {', '.join(registry.KINDS)}")
     table = Table(title="plantorv backends")
     for col in ("kind", "name", "default", "implementation", "status", "summary"):
         table.add_column(col, overflow="fold")

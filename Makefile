@@ -19,7 +19,7 @@ demo: $(STAMP)
 	$(BIN)/plantorv demo-scene
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -n $(PYTEST_WORKERS) -p no:cacheprovider
+	$(BIN)/python -m pytest -n $(PYTEST_WORKERS) -p no:cacheprovider -ra
 
 lint: $(STAMP)
 	$(BIN)/ruff check plantorv tests bench

@@ -68,12 +68,36 @@ class PerceptionError(PlantorvError):
     """Perception could not turn a frame into a scene."""
 
 
+class EndpointError(PerceptionError):
+    """An HTTP backend (VLM, segmentation server) could not be reached or refused the request."""
+
+
 class KnowledgeError(PlantorvError):
     """Facts or goals could not be derived from a scene and an instruction."""
 
 
 class GoalError(KnowledgeError):
     """An instruction cannot be turned into a goal over the objects of the scene."""
+
+
+class UnknownWordError(GoalError):
+    """The instruction uses a word neither the grammar nor the scene knows."""
+
+
+class AbsentObjectError(GoalError):
+    """The instruction refers to something the scene does not contain."""
+
+
+class AmbiguousReferenceError(GoalError):
+    """A noun phrase matches several objects where the instruction needs one."""
+
+
+class ContradictoryGoalError(GoalError):
+    """The goal atoms cannot all hold at once (object in two trays, stack cycle...)."""
+
+
+class LLMAnswerError(GoalError):
+    """The LLM goal parser's answer could not be parsed or validated, even after repairs."""
 
 
 class PlanningError(PlantorvError):
@@ -94,3 +118,11 @@ class RobotNotConnectedError(RobotError):
 
 class SafetyError(ExecutionError):
     """A motion target violates the workspace, reach or speed limits; nothing was sent."""
+
+
+class EvaluationError(PlantorvError):
+    """An evaluation run cannot score anything (no frame usable, no reference, no run to tabulate)."""
+
+
+class ReferenceFileError(InputError):
+    """A reference annotation (ArUco or ground-truth JSON, marker map) is missing or malformed."""

@@ -31,6 +31,38 @@ class BackendSpec:
 
 # kind, name, module, class, summary, default. Later layers add their rows here.
 _TABLE: tuple[BackendSpec, ...] = (
+    BackendSpec("segmenter", "geometric", "plantorv.perception.segmenters.geometric", "GeometricSegmenter",
+                "support plane + depth/colour edges; finds trays, blocks in trays, stacks (embedded)", True),
+    BackendSpec("annotator", "heuristic", "plantorv.perception.annotators.heuristic", "HeuristicAnnotator",
+                "colour (CIELAB), shape and size from the mask and metric points; closed-list tags (embedded)", True),
+    BackendSpec("depth", "sensor", "plantorv.perception.depth_sensor", "SensorDepth",
+                "the frame's depth registered into the colour image (embedded)", True),
+    BackendSpec("planner", "auto", "plantorv.planning.backends", "AutoPlanner", "portfolio: LPG first, Tamer joins after 1 s (at once on tiny problems); first validated plan wins", True),
+    BackendSpec("planner", "lpg", "plantorv.planning.backends", "LpgPlanner", "LPG-td via up-lpg (temporal plan parse fixed)"),
+    BackendSpec("planner", "tamer", "plantorv.planning.backends", "TamerPlanner", "Tamer via up-tamer, bounded by a killable process"),
+    BackendSpec("planner", "aries", "plantorv.planning.backends", "AriesPlanner", "Aries via up-aries (optional, 85 MB)"),
+    BackendSpec("segmenter", "sam-onnx", "plantorv.perception.segmenters.sam_onnx", "SamOnnxSegmenter",
+                "SAM-family automatic masks from user ONNX encoder+decoder files (--model-dir)"),
+    BackendSpec("segmenter", "concept-http", "plantorv.perception.segmenters.concept_http", "ConceptHttpSegmenter",
+                "VLM scene inventory, then a text-promptable segmentation server (e.g. SAM 3) over HTTP"),
+    BackendSpec("annotator", "openai", "plantorv.perception.vlm.annotators", "OpenAIAnnotator",
+                "OpenAI-compatible chat completions (OpenAI, Azure, vLLM, Ollama) tags each mask"),
+    BackendSpec("annotator", "anthropic", "plantorv.perception.vlm.annotators", "AnthropicAnnotator",
+                "Anthropic Messages API tags each mask"),
+    BackendSpec("annotator", "vlm-only", "plantorv.perception.vlm.vlm_only", "VlmOnlyAnnotator",
+                "baseline: one VLM call gives tags, boxes and depths (replaces segmentation)"),
+    BackendSpec("depth", "onnx-mono", "plantorv.perception.depth_onnx", "OnnxMonoDepth",
+                "metric monocular depth from a user ONNX model (Depth-Anything-style)"),
+    BackendSpec("goal-parser", "grammar", "plantorv.knowledge.grammar", "GrammarParser",
+                "deterministic instruction grammar over the scene's symbols (embedded)", True),
+    BackendSpec("goal-parser", "llm", "plantorv.knowledge.llm", "LLMGoalParser",
+                "OpenAI-compatible or Anthropic LLM; answer schema-bound, clingo-checked, repaired"),
+    BackendSpec("robot", "sim", "plantorv.execution.sim_robot", "SimRobot",
+                "kinematic UR3 + 2F-85 acting on the synthetic world (simulated clock)", True),
+    BackendSpec("robot", "mock", "plantorv.execution.mock", "MockRobot",
+                "the ur3 driver against fake ur_rtde modules and a fake 63352 gripper server (scripted faults)"),
+    BackendSpec("robot", "ur3", "plantorv.execution.ur3", "UR3Robot",
+                "real UR3 via ur_rtde + Robotiq 2F-85 on port 63352 (--robot ur3://HOST)"),
 )
 
 _EXTRA: dict[tuple[str, str], BackendSpec] = {}

@@ -19,8 +19,14 @@ from plantorv.errors import PlantorvError
 from plantorv.logs import configure
 
 COMMAND_MODULES: tuple[str, ...] = (
+    "plantorv.cli.cmd_perceive",
     "plantorv.cli.cmd_core",
     "plantorv.cli.cmd_sim",
+    "plantorv.cli.cmd_knowledge",
+    "plantorv.cli.cmd_planning",
+    "plantorv.cli.cmd_execution",
+    "plantorv.cli.cmd_evaluate",
+    "plantorv.cli.cmd_solve",
 )
 
 

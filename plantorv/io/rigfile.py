@@ -34,7 +34,9 @@ _CAMERA_KEYS = ("width", "height", "fx", "fy", "cx", "cy", "distortion_model", "
 
 def preset_names() -> list[str]:
     files = resources.files("plantorv.presets")
-    return sorted(p.name.removesuffix(".yaml") for p in files.iterdir() if p.name.endswith(".yaml"))
+    # aruco-*.yaml are marker maps (plantorv.evaluation.markers), not rigs.
+    return sorted(p.name.removesuffix(".yaml") for p in files.iterdir()
+                  if p.name.endswith(".yaml") and not p.name.startswith("aruco-"))
 
 
 def load_rig(spec: str | Path) -> RGBDRig:

@@ -40,6 +40,7 @@ class ObjectSymbol(Frozen):
     scene_id: str
     type: ObjectType
     tag: str = ""
+    description: str = ""
     color: str | None = None
     size_class: str | None = None
     position_m: Vec3 | None = None  # base frame when known, else camera frame
@@ -73,6 +74,10 @@ class SymbolicState(Frozen):
     regions: tuple[Region, ...] = ()
     arms: tuple[Arm, ...] = (Arm(),)
     atoms: tuple[Atom, ...] = ()
+    # Static relations clingo derived (matching, between, graspable, reachable, inconsistent, ...):
+    # facts about the scene, not planning fluents.
+    derived: tuple[Atom, ...] = ()
+    frame: Literal["base", "camera"] = "base"  # frame of every position_m / center_m
 
     def object(self, symbol: str) -> ObjectSymbol:
         for o in self.objects:
@@ -83,6 +88,24 @@ class SymbolicState(Frozen):
     def holds(self, atom: Atom) -> bool:
         return atom in set(self.atoms)
 
+    def region(self, symbol: str) -> Region:
+        for r in self.regions:
+            if r.symbol == symbol:
+                return r
+        raise KeyError(symbol)
+
+    def has_derived(self, atom: Atom) -> bool:
+        return atom in set(self.derived)
+
+
+class Derivation(Frozen):
+    """Why a goal atom is in the goal: the grammar rule or KB relation, and the phrases/atoms behind it."""
+
+    atom: Atom
+    rule: str  # e.g. "put NP in NP", "matching(O,T) → in(O,T)", "llm"
+    phrases: tuple[str, ...] = ()  # the noun phrases that resolved to its arguments
+    support: tuple[Atom, ...] = ()  # KB atoms that justified it (e.g. matching(red_block,red_tray))
+
 
 class Goal(Frozen):
     """Goal atoms for an instruction, with how each noun phrase was resolved."""
@@ -92,3 +115,5 @@ class Goal(Frozen):
     resolved: dict[str, str] = Field(default_factory=dict)  # noun phrase → symbol
     parser: str = "grammar"
     notes: tuple[str, ...] = ()
+    derivations: tuple[Derivation, ...] = ()  # one per atom when the parser records it
+    left_out: tuple[str, ...] = ()  # "yellow_block left out: no yellow tray"

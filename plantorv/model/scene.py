@@ -65,6 +65,9 @@ class SceneObject(Frozen):
     position_camera_m: Vec3 | None = None
     position_base_m: Vec3 | None = None
     size_m: Vec3 | None = None  # extent along base (or camera) x, y, z
+    # Sides (long, short) of the object's own footprint rectangle, when known: size_m of a turned object
+    # is its axis-aligned box, whose sides overstate the width a gripper has to close around.
+    footprint_m: Vec2 | None = None
     grasp_px: Vec2 | None = None  # centre of the top surface (tray: of its floor)
     grasp_depth_mm: float | None = None
     confidence: float = Field(default=1.0, ge=0.0, le=1.0)
@@ -92,7 +95,7 @@ class SceneObject(Frozen):
             raise ValueError(f"depth must be null or a non-negative finite number, got {v}")
         return v
 
-    @field_validator("centroid_px", "grasp_px", "position_camera_m", "position_base_m", "size_m")
+    @field_validator("centroid_px", "grasp_px", "position_camera_m", "position_base_m", "size_m", "footprint_m")
     @classmethod
     def _finite(cls, v: Any, info: Any) -> Any:
         return _finite_tuple(v, info.field_name)

@@ -7,7 +7,16 @@ annotator for one :class:`Annotation` per kept mask, then grounds every mask in 
 Backends are chosen by name from :mod:`plantorv.registry` (kinds ``segmenter``, ``annotator``,
 ``depth``). Construct ≠ connect: ``__init__`` only stores options; ``setup()`` opens files, sessions or
 HTTP clients, and ``close()`` releases them. Options reach a backend as keyword arguments taken from
-:class:`BackendOptions`.
+:class:`BackendOptions`: the pipeline constructs every backend as ``cls(options=BackendOptions(...))``.
+
+Optional hooks the pipeline looks for (class attributes / methods, duck-typed):
+
+* ``default_filters`` on a segmenter: the :class:`plantorv.perception.filters.FilterConfig` its masks
+  need (the paper's area band suits SAM masks; the geometric segmenter declares its own).
+* ``replaces_segmentation = True`` on an annotator (``vlm-only``): the pipeline then skips segmenter,
+  filters, annotator and grounding and calls ``perceive_frame(ctx) -> list[SceneObject]`` instead;
+  ``ctx`` carries the registered depth and point cloud but no support plane.
+* ``check_available()`` classmethod (see :mod:`plantorv.registry`).
 """
 
 from __future__ import annotations

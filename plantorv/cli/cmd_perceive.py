@@ -1,0 +1,124 @@
+"""``plantorv perceive``: one RGB-D frame → scene file + overlay PNG.
+
+Input, in order of precedence: ``--rgb/--depth/--rig`` files; ``--scene-dir DIR --frame N`` (dataset
+layout, rig from DIR/rig.yaml, labels from DIR/labels.txt when present); nothing = a synthetic demo scene
+rendered by :mod:`plantorv.sim` (``--demo NAME``, default ``trays``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import typer
+
+from plantorv.errors import InputError
+
+
+def register(app: typer.Typer) -> None:
+    app.command("perceive", help="Turn one RGB-D frame into a scene file (objects, tags, depths, grasp points).")(
+        perceive
+    )
+
+
+def _check_depth(frame: Any, source: str) -> None:
+    import numpy as np
+
+    d = frame.depth
+    ok = np.isfinite(d) & (d > 0) if d.dtype.kind == "f" else d > 0
+    if not bool(np.any(ok)):
+        raise InputError("no valid depth in the depth image (all zero or NaN); check the depth file", source=source)
+
+
+def _demo_frame(name: str) -> tuple[Any, list[str], str]:
+    from plantorv.model.frame import RGBDFrame
+    from plantorv.sim.render import render
+    from plantorv.sim.rig import default_rig
+    from plantorv.sim.scenes import demo_world
+
+    world = demo_world(name)
+    rig = default_rig()
+    result = render(world, rig)
+    frame = RGBDFrame(rig=rig, rgb=result.rgb, depth=result.depth, name=f"demo-{name}")
+    return frame, world.labels, f"sim:demo:{name}"
+
+
+def perceive(
+    rgb: Path = typer.Option(None, "--rgb", help="Colour image (PNG/JPEG)."),
+    depth: Path = typer.Option(None, "--depth", help="Depth image (uint16 PNG in rig depth units, or .npy)."),
+    rig: str = typer.Option(None, "--rig", help="Rig YAML file or preset name (e.g. femto-mega)."),
+    labels: Path = typer.Option(None, "--labels", help="Closed label list, one per line."),
+    scene_dir: Path = typer.Option(None, "--scene-dir", help="Dataset folder (rgb/, depth/, rig.yaml)."),
+    frame_no: int = typer.Option(None, "--frame", help="Frame number in --scene-dir."),
+    demo: str = typer.Option(None, "--demo", help="Synthetic demo scene when no files are given (default trays)."),
+    segmenter: str = typer.Option(None, "--segmenter", help="Segmentation backend (default geometric)."),
+    annotator: str = typer.Option(None, "--annotator", help="Annotation backend (default heuristic)."),
+    depth_source: str = typer.Option(None, "--depth-source", help="Depth source (default sensor)."),
+    depth_method: str = typer.Option("mask-median", "--depth-method", help="mask-median or bbox-center."),
+    model_dir: Path = typer.Option(None, "--model-dir", help="Folder with ONNX model files."),
+    endpoint: str = typer.Option(None, "--endpoint", help="Base URL of an HTTP backend (VLM, segmentation server)."),
+    model: str = typer.Option(None, "--model", help="Model name at the endpoint."),
+    output: Path = typer.Option(Path("scene.json"), "-o", "--output", help="Scene file to write."),
+    overlay: Path = typer.Option(None, "--overlay", help="Overlay PNG (default: <output>_overlay.png)."),
+) -> None:
+    from plantorv import registry
+    from plantorv.errors import PerceptionError
+    from plantorv.perception.grounding import DEPTH_METHODS
+
+    names = {"segmenter": segmenter, "annotator": annotator, "depth": depth_source}
+    chosen = {k: v if v is not None else registry.default_name(k) for k, v in names.items()}
+    for kind, name in chosen.items():
+        registry.get_spec(kind, name)  # unknown names fail before any image is read
+    if depth_method not in DEPTH_METHODS:
+        raise InputError(f"unknown depth method {depth_method!r}; choose one of {', '.join(DEPTH_METHODS)}",
+                         field="--depth-method")
+
+    from plantorv.io.framefile import load_frame
+    from plantorv.io.rigfile import load_rig
+    from plantorv.perception.labels import read_labels
+
+    label_list: list[str] | None = read_labels(labels) if labels is not None else None
+    files = [x is not None for x in (rgb, depth, rig)]
+    if any(files):
+        if not all(files):
+            raise InputError("give --rgb, --depth and --rig together (or --scene-dir DIR --frame N, or nothing "
+                             "for the synthetic demo)")
+        frame = load_frame(rgb, depth, load_rig(rig))
+        source, depth_name = f"{rgb},{depth}", str(depth)
+    elif scene_dir is not None:
+        from plantorv.io.dataset import RIG_FILE, frame_paths
+
+        if frame_no is None:
+            raise InputError("--scene-dir needs --frame N", field="--frame")
+        paths = frame_paths(scene_dir, frame_no)
+        frame = load_frame(paths.rgb, paths.depth, load_rig(Path(scene_dir) / RIG_FILE))
+        lab_file = Path(scene_dir) / "labels.txt"
+        if label_list is None and lab_file.is_file():
+            label_list = read_labels(lab_file)
+        source, depth_name = f"{paths.rgb},{paths.depth}", str(paths.depth)
+    else:
+        frame, world_labels, source = _demo_frame(demo or "trays")
+        depth_name = source
+        if label_list is None:
+            label_list = world_labels
+    _check_depth(frame, depth_name)
+
+    from plantorv.io.images import write_rgb
+    from plantorv.io.scenefile import save_scene
+    from plantorv.perception.base import BackendOptions
+    from plantorv.perception.overlay import draw_overlay
+    from plantorv.perception.pipeline import perceive as run_pipeline
+
+    opts = BackendOptions(model_dir=model_dir, endpoint=endpoint, model=model)
+    try:
+        scene = run_pipeline(frame, segmenter=chosen["segmenter"], annotator=chosen["annotator"],
+                             depth_source=chosen["depth"], depth_method=depth_method, labels=label_list,
+                             options=opts, source=source)
+    except PerceptionError as exc:
+        raise PerceptionError(f"{depth_name}: {exc}") from exc
+    overlay_path = overlay if overlay is not None else output.with_name(f"{output.stem}_overlay.png")
+    picture = draw_overlay(frame.rgb, scene)  # drawn before anything is written
+    save_scene(scene, output)
+    write_rgb(overlay_path, picture)
+    typer.echo(scene.summary())
+    typer.echo(f"wrote {output} and {overlay_path}")

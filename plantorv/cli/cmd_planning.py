@@ -1,0 +1,125 @@
+"""``plantorv pddl`` (scene + instruction → domain.pddl + problem.pddl) and ``plantorv plan`` (→ plan.json)."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Any
+
+import typer
+
+_ATOM = re.compile(r"\s*([a-z_]+)\(\s*([a-z0-9_]+(?:\s*,\s*[a-z0-9_]+)*)\s*\)\s*")
+
+
+def register(app: typer.Typer) -> None:
+    app.command("pddl", help="Write the PDDL domain and problem for a scene and an instruction.")(pddl)
+    app.command("plan", help="Plan for a scene and an instruction; write a validated plan (JSON).")(plan)
+
+
+def _goal_atoms(text: str) -> tuple[Any, ...]:
+    from plantorv.errors import InputError
+    from plantorv.knowledge.state import Atom
+
+    atoms = []
+    rest = text.strip()
+    while rest:
+        m = _ATOM.match(rest)
+        if m is None:
+            raise InputError(f"cannot read goal atoms at {rest[:30]!r}; write e.g. 'in(red_block,red_tray), on(a,b)'",
+                             field="--goal")
+        atoms.append(Atom(predicate=m.group(1), args=tuple(a.strip() for a in m.group(2).split(","))))
+        rest = rest[m.end():].lstrip(", ")
+    if not atoms:
+        raise InputError("no goal atoms given", field="--goal")
+    return tuple(atoms)
+
+
+def _load_scene(source: str) -> Any:
+    if source.startswith("sim:"):  # a ground-truth scene from the simulator (imported only then)
+        from plantorv.knowledge.simscene import load_scene_or_sim
+
+        return load_scene_or_sim(source)
+    from plantorv.io.scenefile import load_scene
+
+    return load_scene(source)
+
+
+def _state_and_goal(scene_file: str, instruction: str | None, goal: str | None) -> tuple[Any, Any]:
+    from plantorv.errors import InputError, KnowledgeError
+    from plantorv.knowledge.facts import build_state
+    from plantorv.knowledge.state import Goal
+
+    scene = _load_scene(scene_file)
+    state = build_state(scene)
+    if goal is not None:
+        return state, Goal(instruction=instruction or "", atoms=_goal_atoms(goal), parser="atoms")
+    if not instruction:
+        raise InputError("give an instruction (e.g. \"put the red block in the red tray\") or --goal ATOMS",
+                         field="instruction")
+    try:
+        from plantorv.knowledge.goals import parse_instruction
+    except ImportError as exc:
+        raise KnowledgeError(f"the instruction parser is not available ({exc}); pass --goal ATOMS instead") from exc
+    return state, parse_instruction(instruction, state)
+
+
+def pddl(
+    scene_file: str = typer.Argument(..., help="Scene JSON (from `plantorv perceive`), or sim:demo:NAME."),
+    instruction: str = typer.Argument(None, help="What to do, in English."),
+    out: Path = typer.Option(..., "-o", "--out", help="Directory for domain.pddl and problem.pddl."),
+    goal: str = typer.Option(None, "--goal", help="Goal atoms instead of an instruction: 'in(a,t), on(b,c)'."),
+    domain: str = typer.Option("auto", "--domain", help="auto, tray-sorting, stacking or tabletop."),
+    arms: int = typer.Option(None, "--arms", help="Number of arms (extra arms mirror the first across the table)."),
+) -> None:
+    from plantorv.errors import InputError
+    from plantorv.planning.solve import prepare, write_pddl
+
+    state, g = _state_and_goal(scene_file, instruction, goal)
+    task, dom, problem = prepare(state, g, domain, arms)
+    try:
+        d, p = write_pddl(problem, dom, out)
+    except OSError as exc:
+        raise InputError(f"cannot write the PDDL files: {exc.strerror or exc}", source=out) from exc
+    typer.echo(f"domain {dom}: {d} {p} ({len(task.items)} objects, {len(task.arms)} arm(s), {len(task.goal)} goal atoms)")
+
+
+def plan(
+    scene_file: str = typer.Argument(..., help="Scene JSON (from `plantorv perceive`), or sim:demo:NAME."),
+    instruction: str = typer.Argument(None, help="What to do, in English."),
+    out: Path = typer.Option(..., "-o", "--out", help="Plan JSON to write."),
+    goal: str = typer.Option(None, "--goal", help="Goal atoms instead of an instruction: 'in(a,t), on(b,c)'."),
+    planner: str = typer.Option("auto", "--planner", help="auto (portfolio: LPG first, Tamer joins), lpg, tamer or aries."),
+    timeout: float = typer.Option(60.0, "--timeout", help="Hard wall-clock bound for the engines, seconds."),
+    domain: str = typer.Option("auto", "--domain", help="auto, tray-sorting, stacking or tabletop."),
+    arms: int = typer.Option(None, "--arms", help="Number of arms (extra arms mirror the first across the table)."),
+    pddl_plan: Path = typer.Option(None, "--pddl-plan", help="Also write the plan as PDDL plan text."),
+    gantt: Path = typer.Option(None, "--gantt", help="Also write a Gantt chart PNG (one lane per arm)."),
+    timeline: bool = typer.Option(False, "--timeline", help="Print a plain-text timeline."),
+) -> None:
+    from plantorv.errors import InputError, PlanningError
+    from plantorv.io.atomic import write_text_atomic
+    from plantorv.planning.solve import plan_goal, portfolio
+
+    portfolio(planner)  # unknown or missing engine fails before any work
+    if timeout <= 0:
+        raise PlanningError(f"--timeout must be positive (got {timeout:g})")
+    state, g = _state_and_goal(scene_file, instruction, goal)
+    result = plan_goal(state, g, planner=planner, timeout_s=timeout, domain=domain, arms=arms,
+                       scene_file=scene_file)
+    target = out
+    try:
+        write_text_atomic(out, result.model_dump_json(indent=2))
+        if pddl_plan is not None or gantt is not None or timeline:
+            from plantorv.planning import render  # OpenCV only when a view is asked for
+        if pddl_plan is not None:
+            target = pddl_plan
+            write_text_atomic(pddl_plan, render.pddl_plan_text(result))
+        if gantt is not None:
+            target = gantt
+            render.write_gantt(result, gantt)
+    except OSError as exc:
+        raise InputError(f"cannot write: {exc.strerror or exc}", source=target) from exc
+    if timeline:
+        typer.echo(render.timeline_text(result), nl=False)
+    typer.echo(f"plan: {len(result.actions)} actions, makespan {result.makespan:.2f} s, domain {result.domain}, "
+               f"engine {result.engine}, validated -> {out}")

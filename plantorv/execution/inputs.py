@@ -1,0 +1,84 @@
+"""What the execution commands read: plan files, robot specs (``sim``, ``mock[:FAULT]``,
+``ur3://HOST``) and the simulated world a scene came from."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from pydantic import ValidationError
+
+from plantorv.errors import ConfigError, InputError, SimError, UnknownBackendError
+from plantorv.execution.robot import Robot
+from plantorv.execution.safety import SafetyLimits
+from plantorv.model.scene import Scene
+from plantorv.planning.plan import PLAN_SCHEMA_VERSION, Plan
+
+
+def load_plan(path: str | Path) -> Plan:
+    p = Path(path)
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError("plan file not found; write one with `plantorv plan`", source=p) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read plan file: {exc}", source=p) from exc
+    except json.JSONDecodeError as exc:
+        raise InputError(f"not valid JSON: {exc.msg} at line {exc.lineno}", source=p) from exc
+    if not isinstance(data, dict):
+        raise InputError("a plan file is a JSON object", source=p)
+    if data.get("schema_version", PLAN_SCHEMA_VERSION) != PLAN_SCHEMA_VERSION:
+        raise InputError(f"unsupported plan schema {data.get('schema_version')!r}; this plantorv reads {PLAN_SCHEMA_VERSION!r}", source=p)
+    try:
+        return Plan.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        where = ".".join(str(x) for x in err.get("loc", ()))
+        raise InputError(f"{err.get('msg')}", source=p, field=where or None) from exc
+
+
+def scene_path_for(plan: Plan, plan_path: Path, scene: Path | None) -> Path | None:
+    if scene is not None:
+        return scene
+    if plan.scene_file:
+        candidate = Path(plan.scene_file)
+        return candidate if candidate.is_absolute() or candidate.exists() else plan_path.parent / candidate
+    return None
+
+
+def make_robot(spec: str, *, world: Any = None, limits: SafetyLimits | None = None) -> Robot:
+    """A robot from a ``--robot`` spec; constructing does not connect."""
+    kind, _, rest = spec.partition("://") if "://" in spec else spec.partition(":")
+    if kind == "sim":
+        from plantorv.execution.sim_robot import SimRobot
+
+        return SimRobot(world, limits)
+    if kind == "mock":
+        from plantorv.execution.mock import MockRobot
+
+        return MockRobot(rest or None, limits)
+    if kind == "ur3":
+        from plantorv.execution.ur3 import UR3Robot
+
+        host = rest.strip("/")
+        if not host:
+            raise ConfigError("give the robot's address: --robot ur3://192.168.1.10", field="--robot")
+        return UR3Robot(host, limits)
+    raise UnknownBackendError(f"unknown robot {spec!r}; use sim, mock[:FAULT] or ur3://HOST")
+
+
+def world_for_scene(scene: Scene, world_file: Path | None = None) -> Any:
+    """The sim world a scene was rendered from (its provenance source), or ``world_file``."""
+    from plantorv.sim.scenes import load_world
+    from plantorv.sim.world import World
+
+    if world_file is not None:
+        return World.load(world_file)
+    source = scene.provenance.source
+    if not source.startswith("sim:"):
+        raise SimError(
+            f"the scene's source {source or '(none)'!r} is not a simulator scene; --robot sim needs a scene from "
+            "`plantorv sim` (source sim:demo:<name> or sim:file:<path>) or --world FILE"
+        )
+    return load_world(source)

@@ -1,0 +1,77 @@
+"""UR3 kinematics from the standard DH parameters: forward kinematics and a damped least-squares IK.
+
+The simulated arm uses IK to reject poses the arm cannot reach (the safety box is a coarse filter;
+the joint chain is the truth) and interpolates in joint space between solutions.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from plantorv.execution.poses import matrix_to_rotvec
+
+# Universal Robots' published DH parameters for the UR3 (metres, radians).
+UR3_D = (0.1519, 0.0, 0.0, 0.11235, 0.08535, 0.0819)
+UR3_A = (0.0, -0.24365, -0.21325, 0.0, 0.0, 0.0)
+UR3_ALPHA = (math.pi / 2, 0.0, 0.0, math.pi / 2, -math.pi / 2, 0.0)
+# An elbow-up, tool-down configuration with the tool over +x (the table in front of the robot).
+UR3_HOME_Q = (math.pi, -1.7, 1.7, -1.5708, -1.5708, 0.0)
+
+
+def _dh(theta: float, d: float, a: float, alpha: float) -> np.ndarray:
+    ct, st, ca, sa = math.cos(theta), math.sin(theta), math.cos(alpha), math.sin(alpha)
+    return np.array(
+        [[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st], [0.0, sa, ca, d], [0.0, 0.0, 0.0, 1.0]]
+    )
+
+
+def forward(q: np.ndarray | tuple[float, ...], T_flange_tcp: np.ndarray | None = None) -> np.ndarray:  # noqa: N803
+    """4×4 ``T_base_flange`` (or ``T_base_tcp`` when the tool offset is given) for joint angles ``q``."""
+    t = np.eye(4)
+    for i in range(6):
+        t = t @ _dh(float(q[i]), UR3_D[i], UR3_A[i], UR3_ALPHA[i])
+    return t @ T_flange_tcp if T_flange_tcp is not None else t
+
+
+def _error(t: np.ndarray, target: np.ndarray) -> np.ndarray:
+    dp = target[:3, 3] - t[:3, 3]
+    dr = matrix_to_rotvec(target[:3, :3] @ t[:3, :3].T)
+    return np.concatenate([dp, dr])
+
+
+def inverse(
+    target: np.ndarray,
+    q0: np.ndarray | tuple[float, ...],
+    T_flange_tcp: np.ndarray | None = None,  # noqa: N803
+    *,
+    tol_m: float = 1e-5,
+    tol_rad: float = 1e-4,
+    iterations: int = 200,
+) -> np.ndarray | None:
+    """Joint angles reaching the 4×4 ``target`` starting from ``q0``, or None when it is unreachable.
+
+    Damped least squares on a numeric Jacobian: seeded from the current joints it converges to the
+    nearby solution, which keeps consecutive moves in the same arm configuration.
+    """
+    q = np.array(q0, dtype=float)
+    damping = 1e-3
+    for _ in range(iterations):
+        t = forward(q, T_flange_tcp)
+        e = _error(t, target)
+        if np.linalg.norm(e[:3]) < tol_m and np.linalg.norm(e[3:]) < tol_rad:
+            return np.asarray((q + np.pi) % (2 * np.pi) - np.pi)
+        jac = np.zeros((6, 6))
+        h = 1e-6
+        for j in range(6):
+            dq = q.copy()
+            dq[j] += h
+            jac[:, j] = _error(t, forward(dq, T_flange_tcp)) / h
+        # e(q+dq) ≈ e − J dq with J = d(pose)/dq, so solve J dq = e.
+        step = jac.T @ np.linalg.solve(jac @ jac.T + damping * np.eye(6), e)
+        norm = float(np.linalg.norm(step))
+        if norm > 0.5:
+            step *= 0.5 / norm
+        q = q + step
+    return None

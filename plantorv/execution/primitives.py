@@ -1,0 +1,151 @@
+"""Motion primitives with one fixed, inspectable shape.
+
+pick:  open → rise (to transit height) → traverse → approach (straight down to approach height)
+       → descend (slow) → close → retreat (straight up)
+place: rise → traverse → approach → descend (slow) → open → retreat
+
+Every move keeps the tool pointing straight down. ``describe`` prints the waypoint list, which is what
+a dry run shows and what the robot receives.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from plantorv.errors import ExecutionError
+from plantorv.execution.poses import TcpPose, Waypoint
+from plantorv.execution.robot import GRIPPER_MAX_WIDTH_M
+from plantorv.execution.targets import Belief, ObjectPose, grip_width
+from plantorv.model.base import Frozen
+from plantorv.planning.plan import MotionStep
+
+# Robotiq 2F-85 with its coupling: flange → fingertip centre along tool z.
+ROBOTIQ_2F85_TCP_OFFSET_M = 0.174
+
+
+class MotionConfig(Frozen):
+    transit_z_m: float = 0.16  # height of every traverse (a UR3 with a 2F-85 reaches 0.45 m out at this height)
+    approach_m: float = 0.08  # start of the straight vertical part above the target
+    finger_depth_m: float = 0.015  # how far below an object's top the fingertips close
+    place_gap_m: float = 0.004  # release this far above the support (blocks, table)
+    tray_drop_m: float = 0.01  # release this far above a tray floor
+    descend_speed_scale: float = 0.3
+    tcp_offset_m: float = ROBOTIQ_2F85_TCP_OFFSET_M
+    reach_m: tuple[float, float] = (0.16, 0.46)  # where free table spots are searched
+
+
+@dataclass(frozen=True, slots=True)
+class PlaceTarget:
+    """Where a held object goes: footprint centre and the height its bottom will rest at."""
+
+    x: float
+    y: float
+    bottom_z: float
+    description: str
+
+
+@dataclass(frozen=True, slots=True)
+class Primitive:
+    kind: str  # pick | place
+    object: str
+    target: str | None
+    waypoints: tuple[Waypoint, ...]
+    place: PlaceTarget | None = None
+    yaw_rad: float = 0.0
+
+    def describe(self) -> str:
+        head = f"{self.kind} {self.object}" + (f" -> {self.target}" if self.target else "")
+        if self.place is not None:
+            head += f"  ({self.place.description})"
+        return "\n".join([head, *("  " + w.describe() for w in self.waypoints)])
+
+    @property
+    def end_pose(self) -> TcpPose:
+        poses = [w.pose for w in self.waypoints if w.pose is not None]
+        return poses[-1]
+
+
+def _grasp_depth(obj: ObjectPose, cfg: MotionConfig) -> float:
+    return min(cfg.finger_depth_m, obj.height_m / 2.0) if obj.height_m > 0 else 0.0
+
+
+def _shape(start: TcpPose, x: float, y: float, z: float, yaw: float, cfg: MotionConfig, action: Waypoint) -> list[Waypoint]:
+    transit = max(cfg.transit_z_m, z + cfg.approach_m + 0.02)
+    sx, sy = float(start.position_m[0]), float(start.position_m[1])
+    start_yaw = _yaw_of(start)
+    above = TcpPose.top_down(x, y, z + cfg.approach_m, yaw)
+    return [
+        Waypoint(name="rise", kind="move", pose=TcpPose.top_down(sx, sy, transit, start_yaw)),
+        Waypoint(name="traverse", kind="move", pose=TcpPose.top_down(x, y, transit, yaw)),
+        Waypoint(name="approach", kind="move", pose=above),
+        Waypoint(name="descend", kind="move", pose=TcpPose.top_down(x, y, z, yaw), speed_scale=cfg.descend_speed_scale),
+        action,
+        Waypoint(name="retreat", kind="move", pose=above),
+    ]
+
+
+def _yaw_of(pose: TcpPose) -> float:
+    x_axis = pose.rotation[:, 0]
+    return math.atan2(float(x_axis[1]), float(x_axis[0]))
+
+
+def pick(belief: Belief, step: MotionStep, start: TcpPose, cfg: MotionConfig) -> Primitive:
+    obj = belief.pose_of(step.object)
+    opening, _ = grip_width(obj)
+    z = obj.top_m[2] - _grasp_depth(obj, cfg)
+    wps = _shape(start, obj.xy[0], obj.xy[1], z, obj.yaw_rad, cfg, Waypoint(name="close", kind="grip", width_m=0.0))
+    wps.insert(0, Waypoint(name="open", kind="release", width_m=opening))
+    return Primitive("pick", step.object, None, tuple(wps), yaw_rad=obj.yaw_rad)
+
+
+def place_target(belief: Belief, step: MotionStep, cfg: MotionConfig) -> PlaceTarget:
+    kind, target = step.target_kind, step.target
+    if kind == "tray" and target:
+        tray = belief.pose_of(target)
+        x, y = belief.tray_slot(step.object, target)
+        return PlaceTarget(x, y, tray.top_m[2] + cfg.tray_drop_m, f"into tray {target}")
+    if kind == "block" and target:
+        lower = belief.pose_of(target)
+        return PlaceTarget(lower.xy[0], lower.xy[1], lower.top_m[2] + cfg.place_gap_m, f"on top of {target}")
+    if kind == "region" and target:
+        x, y = belief.region_center(target)
+        return PlaceTarget(x, y, cfg.place_gap_m, f"in region {target}")
+    if kind == "table" or (kind is None and target is None):
+        x, y = belief.free_spot(step.object, cfg.reach_m)
+        return PlaceTarget(x, y, cfg.place_gap_m, "on a free table spot")
+    raise ExecutionError(f"place step for {step.object!r} has target {target!r} of kind {kind!r}, which execution cannot resolve")
+
+
+def place(belief: Belief, step: MotionStep, start: TcpPose, cfg: MotionConfig) -> Primitive:
+    obj = belief.pose_of(step.object)
+    tgt = place_target(belief, step, cfg)
+    z = tgt.bottom_z + obj.height_m - _grasp_depth(obj, cfg)
+    yaw = _yaw_of(start)  # the object turns with the tool, so the tool yaw is the object's yaw
+    if step.target and step.target_kind in ("tray", "block"):
+        # Square the object up with the tray or the block below: the turn of the wrist nearest to now.
+        base = belief.pose_of(step.target).yaw_rad
+        yaw = base + round((yaw - base) / (math.pi / 2)) * (math.pi / 2)
+    opening = min(obj.width_m + 0.02, GRIPPER_MAX_WIDTH_M) if obj.width_m > 0 else GRIPPER_MAX_WIDTH_M
+    wps = _shape(start, tgt.x, tgt.y, z, yaw, cfg, Waypoint(name="open", kind="release", width_m=opening))
+    return Primitive("place", step.object, step.target, tuple(wps), place=tgt, yaw_rad=yaw)
+
+
+def build(belief: Belief, step: MotionStep, start: TcpPose, cfg: MotionConfig) -> Primitive:
+    if step.kind == "pick":
+        return pick(belief, step, start, cfg)
+    return place(belief, step, start, cfg)
+
+
+def home_pose(cfg: MotionConfig, x: float = 0.25, y: float = 0.0) -> TcpPose:
+    """Where the tool waits: over the table in front of the robot, at transit height."""
+    return TcpPose.top_down(x, y, cfg.transit_z_m, 0.0)
+
+
+def tool_transform(cfg: MotionConfig) -> np.ndarray:
+    """4×4 ``T_flange_tcp`` of the gripper."""
+    t = np.eye(4)
+    t[2, 3] = cfg.tcp_offset_m
+    return t

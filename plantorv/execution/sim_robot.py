@@ -1,0 +1,242 @@
+"""The simulated robot: a kinematic UR3 with a 2F-85 acting on the synthetic :class:`World`.
+
+Moves are solved with the UR3's inverse kinematics (an unreachable pose is refused), then
+interpolated in joint space over a simulated clock that :meth:`SimRobot.advance` moves forward, so
+a tree runs at full speed in tests. Closing the gripper grasps the top object under the fingers
+only when the fingertips are inside its height band and it fits the stroke; otherwise the gripper
+reports no object, as a real 2F-85 does.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from plantorv.errors import RobotError, SafetyError, SimError
+from plantorv.execution import kinematics
+from plantorv.execution.poses import TcpPose
+from plantorv.execution.primitives import ROBOTIQ_2F85_TCP_OFFSET_M
+from plantorv.execution.robot import GRIPPER_MAX_WIDTH_M, GripperState, Robot
+from plantorv.execution.safety import SafetyLimits
+from plantorv.logs import get_logger
+from plantorv.model.transform import Transform
+from plantorv.sim.world import World
+
+log = get_logger("execution")
+
+JOINT_SPEED_RAD_S = 1.05  # ur_rtde's moveJ default: a conservative joint speed bound
+GRIPPER_SPEED_M_S = 0.15  # 2F-85 at full speed
+FINGER_PAD_M = 0.02  # fingertip pad size (height and width)
+FINGER_THICKNESS_M = 0.008
+
+
+def _yaw(rot: np.ndarray) -> float:
+    return math.atan2(float(rot[1, 0]), float(rot[0, 0]))
+
+
+class SimRobot(Robot):
+    name = "sim"
+    simulated = True
+
+    def __init__(
+        self,
+        world: World | None = None,
+        limits: SafetyLimits | None = None,
+        *,
+        tcp_offset_m: float = ROBOTIQ_2F85_TCP_OFFSET_M,
+        home_q: tuple[float, ...] = kinematics.UR3_HOME_Q,
+        T_world_base: Transform | None = None,  # noqa: N803
+        slip_grasps: int = 0,
+    ) -> None:
+        super().__init__(limits, T_world_base)
+        # Fault injection: the next ``slip_grasps`` grasps push the object aside instead of lifting it,
+        # so the gripper closes on nothing and the object is no longer where the scene says it is.
+        self.slip_grasps = max(0, int(slip_grasps))
+        self.world = world if world is not None else World()
+        self._tool = np.eye(4)
+        self._tool[2, 3] = tcp_offset_m
+        self._home_q = np.array(home_q, dtype=float)
+        self._t = 0.0
+        self._q = self._home_q.copy()
+        self._seg: tuple[np.ndarray, np.ndarray, float, float] | None = None  # q0, q1, t0, t1
+        self._width = GRIPPER_MAX_WIDTH_M
+        self._grip: tuple[float, float, float, float] | None = None  # w0, w1, t0, t1
+        self._grip_closing = False
+        self._held: str | None = None
+        self._held_yaw_offset = 0.0
+        self._fault: str | None = None
+
+    @classmethod
+    def check_available(cls) -> str | None:
+        return None
+
+    # -- lifecycle ----------------------------------------------------------------------------------
+    def _connect(self) -> None:
+        self._q = self._home_q.copy()
+
+    def _close(self) -> None:
+        self._seg = None
+
+    # -- clock --------------------------------------------------------------------------------------
+    def clock(self) -> float:
+        return self._t
+
+    def advance(self, dt: float) -> None:
+        self._t += max(0.0, dt)
+        self._integrate()
+
+    def _integrate(self) -> None:
+        if self._seg is not None:
+            q0, q1, t0, t1 = self._seg
+            s = 1.0 if t1 <= t0 else min(1.0, (self._t - t0) / (t1 - t0))
+            s = s * s * (3.0 - 2.0 * s)  # smooth start and stop
+            self._q = q0 + s * (q1 - q0)
+            if self._t >= t1:
+                self._q, self._seg = q1.copy(), None
+            hit = self._finger_collision()
+            if hit is not None:
+                # What a real arm does on contact: a protective stop where it is.
+                self._seg, self._fault = None, hit
+        if self._grip is not None:
+            w0, w1, t0, t1 = self._grip
+            s = 1.0 if t1 <= t0 else min(1.0, (self._t - t0) / (t1 - t0))
+            self._width = w0 + s * (w1 - w0)
+            if self._t >= t1:
+                self._width, self._grip = w1, None
+                self._finish_grip()
+
+    # -- motion -------------------------------------------------------------------------------------
+    def _tcp_matrix(self) -> np.ndarray:
+        """T_base_tcp of the arm (its own base frame)."""
+        return kinematics.forward(self._q, self._tool)
+
+    def _world_tcp(self) -> np.ndarray:
+        """T_world_tcp: where the fingers are in the world the objects live in."""
+        m = self._tcp_matrix()
+        return m if self.T_world_base is None else self.T_world_base.matrix() @ m
+
+    def _tcp_pose(self) -> TcpPose:
+        return TcpPose.from_transform(Transform.from_matrix(self._tcp_matrix()))
+
+    def _move_l(self, pose: TcpPose, speed: float, accel: float) -> None:
+        target = pose.transform().matrix()
+        q1 = kinematics.inverse(target, self._q, self._tool)
+        if q1 is None:
+            raise SafetyError(f"refused target {pose}: the UR3 has no inverse-kinematics solution there; nothing was sent")
+        # Keep each joint on the short way round from where it is.
+        q1 = self._q + (q1 - self._q + math.pi) % (2 * math.pi) - math.pi
+        dist = float(np.linalg.norm(target[:3, 3] - self._tcp_matrix()[:3, 3]))
+        t_cart = dist / speed + speed / accel if dist > 0 else 0.0
+        t_joint = float(np.max(np.abs(q1 - self._q))) / JOINT_SPEED_RAD_S
+        self._seg = (self._q.copy(), q1, self._t, self._t + max(t_cart, t_joint, 1e-3))
+
+    def _motion_done(self) -> bool:
+        if self._fault is not None:
+            raise RobotError(f"protective stop: {self._fault}")
+        return self._seg is None
+
+    def _finger_collision(self) -> str | None:
+        """The object a fingertip pad has run into, if any (pads either side of the TCP along tool y)."""
+        m = self._world_tcp()
+        z = float(m[2, 3])
+        placed = self.world.placed
+        if not placed or z >= max(o.top_z for o in placed):
+            return None  # above everything: the common case while traversing
+        ax, ay = m[:2, 0], m[:2, 1]
+        for side in (-1.0, 1.0):
+            for along in (-FINGER_PAD_M / 2, 0.0, FINGER_PAD_M / 2):
+                x, y = (m[:2, 3] + side * (self._width / 2 + FINGER_THICKNESS_M / 2) * ay + along * ax).tolist()
+                for obj in placed:
+                    fp = obj.footprint()
+                    if not fp.contains_point(x, y):
+                        continue
+                    floor = obj.surface_z if obj.kind == "tray" and fp.shrunk(obj.wall_m).contains_point(x, y) else obj.top_z
+                    if obj.z - 1e-6 <= z < floor - 1e-3:
+                        return f"a finger hit {obj.id!r} at ({x:.3f}, {y:.3f}, {z:.3f})"
+        return None
+
+    def _stop(self) -> None:
+        self._seg = None  # the kinematic arm stops where it is
+        self._grip = None
+
+    # -- gripper ------------------------------------------------------------------------------------
+    def _gripper_move(self, width_m: float, speed: float, force: float) -> None:
+        self._grip_closing = width_m < self._width
+        if not self._grip_closing and self._held is not None:
+            self._release()
+        target = width_m
+        if self._grip_closing:
+            target = self._contact_width(width_m)
+        dt = abs(target - self._width) / (GRIPPER_SPEED_M_S * max(speed, 0.05))
+        self._grip = (self._width, target, self._t, self._t + max(dt, 1e-3))
+
+    def _finger_object(self) -> tuple[str, float] | None:
+        """(id, width across the fingers) of the object the closing fingers would meet, or None."""
+        m = self._world_tcp()
+        x, y, z = (float(v) for v in m[:3, 3])
+        obj = self.world.top_object_at(x, y)
+        if obj is None or obj.kind == "tray":
+            return None
+        if not (obj.z - 1e-3 <= z <= obj.top_z - 1e-3 and z + FINGER_PAD_M > obj.z):
+            return None
+        # Fingers close along the tool y axis: the object's extent in that direction.
+        rel = _yaw(m[:3, :3]) - obj.yaw
+        sx, sy = obj.size_m[0], obj.size_m[1]
+        across = sx if obj.shape == "cylinder" else abs(math.sin(rel)) * sx + abs(math.cos(rel)) * sy
+        return obj.id, float(across)
+
+    def _contact_width(self, width_m: float) -> float:
+        hit = self._finger_object()
+        if hit is None or hit[1] > self._width + 1e-6:
+            return width_m  # nothing between the fingers (or it does not fit): close fully
+        return max(width_m, hit[1])
+
+    def _finish_grip(self) -> None:
+        if not self._grip_closing:
+            return
+        hit = self._finger_object()
+        if hit is None or abs(hit[1] - self._width) > 2e-3:
+            return
+        if self.slip_grasps > 0 and self._slip(hit[0]):
+            self.slip_grasps -= 1
+            self._width = 0.0  # nothing left between the fingers: they close fully
+            return
+        try:
+            self.world.hold(hit[0])
+        except SimError as exc:
+            log.info("sim gripper could not lift %s: %s", hit[0], exc)
+            return
+        self._held = hit[0]
+        self._held_yaw_offset = self.world.get(hit[0]).yaw - _yaw(self._world_tcp()[:3, :3])
+
+    def _slip(self, oid: str) -> bool:
+        """The object squirts out of the closing fingers and lands a few centimetres away."""
+        o = self.world.get(oid)
+        for k in range(12):
+            ang = o.yaw + k * math.pi / 6.0
+            for dist in (0.05, 0.07, 0.09):
+                x, y = o.x + dist * math.cos(ang), o.y + dist * math.sin(ang)
+                try:
+                    self.world.move(oid, x, y, o.yaw + 0.3)
+                except SimError:
+                    continue
+                log.info("sim fault: grasp of %s slipped; it now lies at (%.3f, %.3f)", oid, x, y)
+                return True
+        return False
+
+    def _release(self) -> None:
+        assert self._held is not None
+        m = self._world_tcp()
+        oid, self._held = self._held, None
+        try:
+            self.world.place(oid, float(m[0, 3]), float(m[1, 3]), _yaw(m[:3, :3]) + self._held_yaw_offset)
+        except SimError as exc:
+            raise RobotError(f"released {oid!r} at ({m[0, 3]:.3f}, {m[1, 3]:.3f}) but it cannot rest there: {exc}") from exc
+
+    def _gripper_state(self) -> GripperState:
+        return GripperState(moving=self._grip is not None, object_detected=self._held is not None, width_m=self._width)
+
+    @property
+    def holding(self) -> str | None:
+        return self._held

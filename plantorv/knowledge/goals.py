@@ -1,0 +1,79 @@
+"""Instruction → :class:`Goal`: the parser (grammar by default, ``llm`` opt-in) plus the goal checks.
+
+Planning calls :func:`parse_instruction`; every failure is a one-line :class:`GoalError` subclass.
+Contradictions stop here; goals already satisfied and ungraspable objects become notes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from plantorv.errors import ContradictoryGoalError, GoalError
+from plantorv.knowledge.checks import GoalIssue, check_goal, errors, verify
+from plantorv.knowledge.state import Goal, SymbolicState
+from plantorv.logs import get_logger
+
+log = get_logger("knowledge")
+
+__all__ = ["check_goal", "parse_instruction", "verify", "GoalIssue"]
+
+MAX_INSTRUCTION_CHARS = 4000
+
+
+def parse_instruction(instruction: str, state: SymbolicState, *, parser: str = "grammar",
+                      options: Mapping[str, Any] | Any | None = None) -> Goal:
+    """Goal atoms for ``instruction`` over the objects of ``state``, checked against the KB."""
+    text = (instruction or "").strip()
+    if not text:
+        raise GoalError("the instruction is empty; say what to do, e.g. 'put the red block in the blue tray'")
+    if len(text) > MAX_INSTRUCTION_CHARS:
+        raise GoalError(f"the instruction is {len(text)} characters long; keep it under {MAX_INSTRUCTION_CHARS}")
+    if not state.objects:
+        raise GoalError("the scene has no objects, so no instruction can refer to anything")
+    if parser == "grammar":
+        goal = _grammar_goal(text, state)
+    else:
+        from plantorv import registry
+
+        cls = registry.load("goal-parser", parser)
+        backend = cls(options) if options is not None else cls()
+        goal = backend.parse(text, state)
+    return finish(goal, state)
+
+
+def _grammar_goal(text: str, state: SymbolicState) -> Goal:
+    from plantorv.knowledge.grammar import GrammarParser
+
+    return GrammarParser().parse(text, state)
+
+
+def finish(goal: Goal, state: SymbolicState) -> Goal:
+    """Run the goal checks: raise on contradictions, record the rest as notes."""
+    issues = check_goal(goal, state)
+    bad = errors(issues)
+    if bad:
+        raise ContradictoryGoalError(f"the goal for {_short(goal.instruction)!r} cannot hold: "
+                                     + "; ".join(i.message for i in bad))
+    notes = list(goal.notes) + [i.message for i in issues if i.severity != "error"]
+    notes += list(goal.left_out)
+    log.info("goal: %s", " ".join(str(a) for a in goal.atoms))
+    return goal.model_copy(update={"notes": tuple(dict.fromkeys(notes))})
+
+
+def _short(text: str, n: int = 60) -> str:
+    t = " ".join(text.split())
+    return t if len(t) <= n else t[: n - 3] + "..."
+
+
+def goal_report(goal: Goal, state: SymbolicState) -> dict[str, Any]:
+    """A JSON-friendly summary: atoms, which already hold, and the issues."""
+    holds = verify(goal, state)
+    return {
+        "instruction": goal.instruction,
+        "parser": goal.parser,
+        "atoms": [str(a) for a in goal.atoms],
+        "already_satisfied": [str(a) for a, ok in holds.items() if ok],
+        "resolved": goal.resolved,
+        "notes": list(goal.notes),
+    }

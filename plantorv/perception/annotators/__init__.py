@@ -1,0 +1,1 @@
+"""Embedded annotation backends (registry kind ``annotator``)."""

@@ -1,0 +1,169 @@
+"""``heuristic``: the embedded, offline annotator — colour, shape and size from pixels and metric points.
+
+* **Colour**: :func:`plantorv.perception.color.mask_color` (CIELAB hue / lightness, median over the mask
+  interior).
+* **Shape**: ``tray`` when the segmenter found a hollow, low object; otherwise from the top face in the
+  table plane: a top face filling < 0.83 of its minimum-area rectangle is a ``cylinder`` (a disc fills
+  π/4); a cuboid whose longest side and height stay under 8 cm is a ``block``, a larger one a ``box``.
+* **Size class**: ``small`` when the longest of footprint sides and height is under 6 cm, else
+  ``large``.
+* **Tag**: without labels, "<Colour> <shape>". With a closed label list every label is scored by the
+  words it contains:
+
+  ======================  =========================================================================
+  colour words            +3 when it names our colour (+2 when it names several, ours among them),
+                          −3 when it names only other colours
+  shape words             +2 same shape family (block: block/brick/lego/cube/tower; tray: tray/bin/
+                          basket/container; cylinder: cylinder/bottle/cup/can/mug; box: box/carton/
+                          package), −0.5 block↔box or block↔cylinder, −2 another family
+  size words              +1 matching (small/little/mini/tiny vs large/big/wide/tall/long), −1 opposite
+  known nouns             up to +1.5 by how close our longest extent is to the noun's typical size
+                          (a charger brick ~10 cm, a plug adapter ~5 cm): tells apart labels that differ
+                          only in the noun
+  ======================  =========================================================================
+
+  The best label wins; ``confidence`` = colour confidence × clip(0.4 + margin / 4, 0, 1) where margin is
+  the gap to the runner-up. A best score below ``MIN_SCORE`` (2.25: colour alone, or shape plus size or
+  noun), or confidence below ``min_confidence``, gives
+  :data:`UNKNOWN_TAG`.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from plantorv.perception.base import UNKNOWN_TAG, Annotation, BackendOptions, FrameContext, Segment
+from plantorv.perception.color import COLOR_SYNONYMS, COLOR_WORDS, mask_color, rgb_to_lab
+from plantorv.perception.geometry import Measure, measure
+
+SHAPE_WORDS: dict[str, frozenset[str]] = {
+    "block": frozenset({"block", "brick", "lego", "cube", "tower", "duplo"}),
+    "tray": frozenset({"tray", "bin", "basket", "container"}),
+    "cylinder": frozenset({"cylinder", "bottle", "cup", "can", "mug", "tube", "jar", "tape", "roll"}),
+    "box": frozenset({"box", "carton", "package", "case", "pack"}),
+}
+SIZE_WORDS = {
+    "small": frozenset({"small", "little", "mini", "tiny", "short"}),
+    "large": frozenset({"large", "big", "wide", "tall", "long", "huge"}),
+}
+# Typical longest extent (m) of nouns whose labels may differ only in the noun.
+NOUN_SIZES_M: dict[str, float] = {
+    "charger": 0.10, "adapter": 0.05, "tape": 0.065, "wallet": 0.11, "calculator": 0.15, "wrench": 0.20,
+    "bottle": 0.22, "cup": 0.09, "mug": 0.10, "can": 0.12, "ping": 0.04, "ball": 0.05,
+    "phone": 0.15, "remote": 0.17, "meter": 0.15, "voltimeter": 0.16, "voltmeter": 0.16,
+}
+CYLINDER_FILL = 0.83  # between a disc (π/4 ≈ 0.785) and a box top seen partly occluded (≥ 0.86)
+BLOCK_MAX_M = 0.08
+SMALL_MAX_M = 0.06
+# One kind of evidence (a shape word alone) is not enough to claim a label: the robot's grey cylindrical
+# base must not become the only cylinder in the list.
+MIN_SCORE = 2.25
+
+
+def _words(text: str) -> list[str]:
+    return [COLOR_SYNONYMS.get(w, w) for w in re.findall(r"[a-z0-9]+", text.lower())]
+
+
+@dataclass(frozen=True, slots=True)
+class Properties:
+    color: str
+    color_confidence: float
+    shape: str
+    size_class: str
+    extent_m: float | None  # longest of footprint sides and height
+
+
+def describe(ctx: FrameContext, seg: Segment, lab: np.ndarray | None = None) -> Properties:
+    """Colour, shape and size of one mask."""
+    color, c_conf, _ = mask_color(ctx.rgb, seg.mask, lab)
+    meas: Measure | None = None
+    if ctx.support_plane is not None:
+        pts = ctx.points_camera[seg.mask]
+        meas = measure(pts, ctx.support_plane, tray=seg.kind_hint == "tray")
+    extent = None
+    shape = "tray" if seg.kind_hint == "tray" else "block"
+    if meas is not None:
+        height = max(meas.top_m - max(meas.low_m, 0.0), 0.0)  # its own height, not its top above the table
+        extent = max(meas.size_ab[0], meas.size_ab[1], height)
+        if shape != "tray":
+            if meas.top_fill < CYLINDER_FILL:
+                shape = "cylinder"
+            elif extent > BLOCK_MAX_M:
+                shape = "box"
+    size_class = "large" if extent is None or extent >= SMALL_MAX_M or shape == "tray" else "small"
+    return Properties(color, c_conf, shape, size_class, extent)
+
+
+def score_label(label: str, props: Properties) -> float:
+    words = _words(label)
+    wset = set(words)
+    score = 0.0
+    colours = [w for w in words if w in COLOR_WORDS]
+    if colours:
+        if props.color in colours:
+            score += 3.0 if len(set(colours)) == 1 else 2.0
+        else:
+            score -= 3.0
+    families = {f for f, ws in SHAPE_WORDS.items() if wset & ws}
+    if families:
+        if props.shape in families:
+            score += 2.0
+        elif {props.shape} | families <= {"block", "box"} or {props.shape} | families <= {"block", "cylinder"}:
+            score -= 0.5  # neighbouring shapes: a box is a big block; an occluded block top can look round
+        else:
+            score -= 2.0
+    for cls, ws in SIZE_WORDS.items():
+        if wset & ws:
+            score += 1.0 if cls == props.size_class else -1.0
+    if props.extent_m:
+        for w in words:
+            if w in NOUN_SIZES_M:
+                score += 1.5 * max(0.0, 1.0 - abs(math.log(props.extent_m / NOUN_SIZES_M[w])) / math.log(2.0))
+    return score
+
+
+class HeuristicAnnotator:
+    """Embedded default annotator; offline and deterministic."""
+
+    name = "heuristic"
+
+    def __init__(self, options: BackendOptions | None = None, min_confidence: float = 0.3, **_: object) -> None:
+        self.options = options
+        self.min_confidence = min_confidence
+
+    @classmethod
+    def check_available(cls) -> str | None:
+        return None
+
+    def setup(self) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+    def annotate(self, ctx: FrameContext, segments: list[Segment]) -> list[Annotation]:
+        lab = rgb_to_lab(ctx.rgb) if segments else None
+        return [self._one(ctx, s, lab) for s in segments]
+
+    def _one(self, ctx: FrameContext, seg: Segment, lab: np.ndarray | None) -> Annotation:
+        p = describe(ctx, seg, lab)
+        composed = f"{p.color.capitalize()} {p.shape}"
+        desc = f"{p.size_class} {p.color} {p.shape}"
+        if p.extent_m is not None:
+            desc += f", about {p.extent_m * 100:.0f} cm across"
+        labels = [lb for lb in (ctx.labels or ()) if lb.strip() and lb.strip() != UNKNOWN_TAG]
+        if not labels:
+            return Annotation(tag=composed, description=desc, color=p.color, shape=p.shape,
+                              size_class=p.size_class, confidence=p.color_confidence)
+        scored = sorted(((score_label(lb, p), lb) for lb in labels), key=lambda t: -t[0])
+        best, tag = scored[0]
+        runner = scored[1][0] if len(scored) > 1 else min(0.0, best - 4.0)
+        conf = p.color_confidence * float(np.clip(0.4 + (best - runner) / 4.0, 0.0, 1.0))
+        if best < MIN_SCORE or conf < self.min_confidence:
+            tag = UNKNOWN_TAG
+        return Annotation(tag=tag, description=desc, color=p.color,
+                          shape=p.shape, size_class=p.size_class, confidence=conf)

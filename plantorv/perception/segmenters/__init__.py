@@ -1,0 +1,1 @@
+"""Segmentation backends (registry kind ``segmenter``)."""

@@ -1,0 +1,364 @@
+"""``geometric``: the embedded segmenter — support plane, height above it, depth and colour edges.
+
+1. Heights above the support plane (fitted by RANSAC unless the context already carries one).
+2. Pixels more than ``min_height_m`` above the plane are object candidates.
+3. Boundaries cut them apart: **depth discontinuities** (a jump larger than a few pixel footprints),
+   **chromaticity edges** in linear RGB (shading multiplies linear RGB, so r/(r+g+b) and g/(r+g+b) are
+   shading-invariant: faces of one block do not split, touching blocks of different colour do), very
+   strong intensity edges (white next to black), and pixels without depth.
+4. Connected components of what remains (4-connectivity), small ones dropped, then every cut pixel
+   joins the nearest component of the same connected candidate piece (a labelled distance transform).
+5. **Trays**: a tray's floor lies within a few mm of the table, inside the naive plane band, so it is not
+   a candidate; but its rim is, and the rim encloses the floor in the image. Every region enclosed by
+   candidates is examined: if one component surrounds it and the region is large compared with that
+   component and low compared with its top, the component is a tray and the region is its floor
+   (objects standing in it are separate components already, so they are not part of the floor).
+   Small enclosed regions become part of the enclosing object (hole filling).
+6. Pixels without depth count as candidates when their colour is not the table's and they lie in the
+   depth camera's field of view (dark surfaces without sensor return, flying-pixel gaps on thin rims);
+   touching same-colour pieces whose shared boundary is depth-continuous are merged back (cuts that
+   were not object boundaries).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from scipy import ndimage
+
+from plantorv.logs import get_logger
+from plantorv.perception.base import BackendOptions, FrameContext, Segment
+from plantorv.perception.color import srgb_to_linear
+from plantorv.perception.filters import FilterConfig
+from plantorv.perception.plane import fit_support_plane, heights
+
+log = get_logger("perception")
+
+
+@dataclass(frozen=True, slots=True)
+class GeometricConfig:
+    min_height_m: float = 0.012  # above the table noise band and a tray floor (5 mm + noise)
+    table_chroma: float = 0.05  # colour distance from the table for a no-depth pixel to be a candidate
+    depth_jump_m: float = 0.008  # plus `depth_jump_px` pixel footprints
+    depth_jump_px: float = 6.0
+    chroma_edge: float = 0.035  # chromaticity change per pixel (Sobel, normalised)
+    intensity_edge: float = 0.55  # |Δ log intensity| per pixel: only very strong steps (white/black)
+    min_area_frac: float = 4e-5  # final masks smaller than this fraction of the image are noise
+    fragment_frac: float = 3e-4  # pieces smaller than this (a 1080p block is ~1e-3) rejoin a neighbour
+    # Chromaticity distance below which two pieces count as the same colour (depth-continuous touching
+    # pieces merge; pieces around one floor form one tray): above the change a specular highlight makes
+    # between a lit top and a side face (~0.07), below the closest palette pair (orange/brown ~0.11).
+    same_color_chroma: float = 0.09
+    tray_floor_ratio: float = 0.1  # enclosed area / rim area above which a component is a tray
+    tray_min_top_m: float = 0.015
+
+
+class GeometricSegmenter:
+    """Embedded default segmenter; no weights, no network."""
+
+    name = "geometric"
+    # Masks from geometry are already object-level; 1080p blocks are ~0.1 % of the image, so the paper's
+    # 0.35 % lower bound would drop them (see filters.py).
+    default_filters = FilterConfig(min_area_pct=0.01, max_area_pct=15.0, large_area_pct=None)
+
+    def __init__(self, options: BackendOptions | None = None, config: GeometricConfig | None = None,
+                 **_: object) -> None:
+        self.options = options
+        self.config = config or GeometricConfig()
+
+    @classmethod
+    def check_available(cls) -> str | None:
+        return None
+
+    def setup(self) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+    def segment(self, ctx: FrameContext) -> list[Segment]:
+        cfg = self.config
+        plane = ctx.support_plane or fit_support_plane(ctx.points_camera)
+        h = heights(ctx.points_camera, plane)
+        depth = ctx.depth_m
+        valid = np.isfinite(depth)
+        hh, ww = depth.shape
+        fx = _focal(ctx)
+        chroma = _chromaticity(ctx.rgb)
+        table = valid & (np.abs(h) < 0.004)
+        ref = np.median(chroma[table], axis=0) if table.any() else np.median(chroma.reshape(-1, 3), axis=0)
+        # Candidates: points above the table, and pixels without depth whose colour is not the table's
+        # (dark surfaces without sensor return, flying-pixel gaps on thin rims).
+        not_table = _chroma_distance(chroma, ref) > cfg.table_chroma
+        cand = (valid & (h > cfg.min_height_m)) | (~valid & not_table & _depth_field_of_view(valid))
+
+        edges = _depth_edges(depth, cfg, fx) | _color_edges(chroma, cfg) | ~valid
+        core = (cand & ~edges).astype(np.uint8)
+        n, labels, stats, _ = cv2.connectedComponentsWithStats(core, connectivity=4)
+        min_area = max(4, int(cfg.min_area_frac * hh * ww))
+        fragment = max(min_area, int(cfg.fragment_frac * hh * ww))
+        keep = np.zeros(n, dtype=bool)
+        keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= fragment
+        labels = np.where(keep[labels], labels, 0).astype(np.int32)
+        labels = _assign_nearest(labels, cand)  # cut pixels and dropped fragments rejoin a neighbour
+        labels = _label_orphans(labels, cand, valid & (h > cfg.min_height_m), fragment)
+        labels = _merge_continuous(labels, depth, chroma, cfg, fx)
+
+        kinds: dict[int, str] = {}
+        labels = _enclosed_regions(labels, h, chroma, cfg, kinds)
+
+        segs: list[Segment] = []
+        ids = np.unique(labels)
+        for k in ids[ids > 0]:
+            m = labels == k
+            if int(m.sum()) < min_area:
+                continue
+            segs.append(Segment(mask=m, score=1.0, kind_hint=kinds.get(int(k))))
+        log.info("geometric: %d segments (%d trays)", len(segs), sum(s.kind_hint == "tray" for s in segs))
+        return segs
+
+
+def _focal(ctx: FrameContext) -> float:
+    return float(ctx.frame.rig.color.fx)
+
+
+def _depth_edges(depth: np.ndarray, cfg: GeometricConfig, fx: float) -> np.ndarray:
+    """Pixels next to a depth jump larger than ``depth_jump_m + depth_jump_px`` pixel footprints."""
+    z = np.where(np.isfinite(depth), depth, 0.0).astype(np.float32)
+    zmax = cv2.dilate(z, np.ones((3, 3), np.uint8))
+    big = np.where(z > 0, z, np.float32(1e3))
+    zmin = cv2.erode(big, np.ones((3, 3), np.uint8))
+    thr = np.float32(cfg.depth_jump_m) + np.float32(cfg.depth_jump_px / fx) * z
+    valid = z > 0
+    return valid & (((zmax - z) > thr) | ((z - zmin) > thr))
+
+
+def _chromaticity(rgb: np.ndarray) -> np.ndarray:
+    """(H, W, 3): r/(r+g+b), g/(r+g+b) of linear RGB (shading-invariant) and the linear intensity sum."""
+    lin = cv2.GaussianBlur(srgb_to_linear(rgb), (3, 3), 0)
+    s = lin.sum(axis=2) + np.float32(1e-3)
+    return np.dstack([lin[..., 0] / s, lin[..., 1] / s, s]).astype(np.float32)
+
+
+def _chroma_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance between chromaticity features (..., 3); dark or grey pixels have unreliable chromaticity,
+    so the intensity ratio counts too (white vs black), but only beyond the range shading produces."""
+    dc = np.hypot(a[..., 0] - b[..., 0], a[..., 1] - b[..., 1])
+    di = np.abs(np.log(a[..., 2]) - np.log(b[..., 2]))
+    return np.asarray(dc + 0.05 * np.maximum(di - 1.2, 0.0))
+
+
+def _color_edges(feat: np.ndarray, cfg: GeometricConfig) -> np.ndarray:
+    s = feat[..., 2]
+    chroma = feat[..., :2]
+    g = np.zeros(feat.shape[:2], dtype=np.float32)
+    for c in range(2):
+        gx = np.asarray(cv2.Sobel(chroma[..., c], cv2.CV_32F, 1, 0, ksize=3), dtype=np.float32) / 8.0
+        gy = np.asarray(cv2.Sobel(chroma[..., c], cv2.CV_32F, 0, 1, ksize=3), dtype=np.float32) / 8.0
+        g += gx * gx + gy * gy
+    # Chromaticity is noise for very dark pixels; weight it by how much light there is.
+    weight = np.clip(s / 0.15, 0.0, 1.0)
+    edges = np.sqrt(g) * weight > cfg.chroma_edge
+    logi = np.log(s)
+    gx = cv2.Sobel(logi, cv2.CV_32F, 1, 0, ksize=3) / 8.0
+    gy = cv2.Sobel(logi, cv2.CV_32F, 0, 1, ksize=3) / 8.0
+    return np.asarray(edges | (np.sqrt(gx * gx + gy * gy) > cfg.intensity_edge))
+
+
+def _assign_nearest(labels: np.ndarray, allowed: np.ndarray) -> np.ndarray:
+    """Every unlabelled ``allowed`` pixel takes the label of the nearest labelled pixel of the same
+    connected piece of ``allowed`` (so a cut never jumps across background)."""
+    todo = allowed & (labels == 0)
+    if not todo.any() or not (labels > 0).any():
+        return labels
+    _, pieces = cv2.connectedComponents(allowed.astype(np.uint8), connectivity=8)
+    _, nearest = cv2.distanceTransformWithLabels(
+        (labels == 0).astype(np.uint8), cv2.DIST_L2, 3, labelType=cv2.DIST_LABEL_PIXEL
+    )
+    seeds = labels > 0
+    lut_label = np.zeros(int(nearest.max()) + 1, dtype=np.int32)
+    lut_piece = np.zeros_like(lut_label)
+    lut_label[nearest[seeds]] = labels[seeds]
+    lut_piece[nearest[seeds]] = pieces[seeds]
+    idx = nearest[todo]
+    same = lut_piece[idx] == pieces[todo]
+    out = labels.copy()
+    ys, xs = np.nonzero(todo)
+    out[ys[same], xs[same]] = lut_label[idx[same]]
+    return out
+
+
+def _merge_continuous(labels: np.ndarray, depth: np.ndarray, feat: np.ndarray, cfg: GeometricConfig,
+                      fx: float) -> np.ndarray:
+    """Undo cuts that were not object boundaries: two touching pieces of the same colour whose shared
+    boundary is mostly depth-continuous are one object (a tray rim cut where its thin walls meet depth
+    edges). Touching same-colour objects were never cut apart by anything but a depth jump, so this
+    cannot merge what the edges separated for a reason."""
+    z = np.where(np.isfinite(depth), depth, np.nan)
+    keys: list[np.ndarray] = []
+    cont: list[np.ndarray] = []
+    for a, b, za, zb in ((labels[:, :-1], labels[:, 1:], z[:, :-1], z[:, 1:]),
+                         (labels[:-1], labels[1:], z[:-1], z[1:])):
+        sel = (a != b) & (a > 0) & (b > 0)
+        if not sel.any():
+            continue
+        lo, hi = np.minimum(a[sel], b[sel]).astype(np.int64), np.maximum(a[sel], b[sel]).astype(np.int64)
+        dz = np.abs(za[sel] - zb[sel])
+        known = np.isfinite(dz)  # pairs without depth on one side say nothing either way
+        thr = cfg.depth_jump_m + cfg.depth_jump_px / fx * za[sel][known]
+        keys.append((lo * (int(labels.max()) + 1) + hi)[known])
+        cont.append(dz[known] < thr)
+    if not keys:
+        return labels
+    k = np.concatenate(keys)
+    c = np.concatenate(cont)
+    uniq, inv = np.unique(k, return_inverse=True)
+    total = np.bincount(inv)
+    good = np.bincount(inv, weights=c.astype(float))
+    base = int(labels.max()) + 1
+    parent = np.arange(base)
+
+    def find(x: int) -> int:
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = int(parent[x])
+        return x
+
+    slices = ndimage.find_objects(labels)
+    color: dict[int, np.ndarray] = {}
+
+    def col(i: int) -> np.ndarray:
+        if i not in color:
+            sl = slices[i - 1]
+            color[i] = np.median(feat[sl][labels[sl] == i], axis=0)
+        return color[i]
+
+    for key, n_all, n_good in zip(uniq, total, good, strict=True):
+        if n_all < 3 or n_good < 0.5 * n_all:
+            continue
+        i, j = int(key // base), int(key % base)
+        if float(_chroma_distance(col(i), col(j))) < cfg.same_color_chroma:
+            ri, rj = find(i), find(j)
+            if ri != rj:
+                parent[max(ri, rj)] = min(ri, rj)
+    roots = np.array([find(i) for i in range(base)])
+    return roots[labels].astype(np.int32)
+
+
+def _depth_field_of_view(valid: np.ndarray) -> np.ndarray:
+    """The part of the colour image the depth camera covers: the convex hull of the pixels with depth.
+    Outside it a missing depth says nothing about the surface."""
+    ys, xs = np.nonzero(valid[::4, ::4])
+    fov = np.zeros(valid.shape, np.uint8)
+    if xs.size >= 3:
+        hull = cv2.convexHull(np.stack([xs * 4, ys * 4], axis=1).astype(np.int32))
+        cv2.fillConvexPoly(fov, hull, 1)
+    return fov.astype(bool)
+
+
+def _label_orphans(labels: np.ndarray, cand: np.ndarray, high: np.ndarray, min_area: int) -> np.ndarray:
+    """Candidate pieces that received no label at all (e.g. a black object whose depth is mostly
+    missing, so every core fragment was too small) become objects of their own — if some of their
+    pixels do have depth above the table (a dark background region without depth has none)."""
+    orphan = (cand & (labels == 0)).astype(np.uint8)
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(orphan, connectivity=8)
+    raised = np.bincount(lab[high & (orphan > 0)], minlength=n)
+    area = stats[:, cv2.CC_STAT_AREA]
+    ok = (area >= min_area) & (raised >= np.maximum(3, 0.02 * area))
+    big = np.flatnonzero(ok[1:]) + 1
+    if big.size == 0:
+        return labels
+    out = labels.copy()
+    lut = np.zeros(n, dtype=np.int32)
+    lut[big] = int(labels.max()) + 1 + np.arange(big.size)
+    sel = lut[lab] > 0
+    out[sel] = lut[lab][sel]
+    return out
+
+
+class _LabelStats:
+    """Per-label area, top height and median colour, computed on demand inside each label's bounding box."""
+
+    def __init__(self, labels: np.ndarray, h: np.ndarray, lab: np.ndarray) -> None:
+        self.labels, self.h, self.lab = labels, h, lab
+        self.slices = ndimage.find_objects(labels)
+        self._cache: dict[int, tuple[int, float, np.ndarray]] = {}
+
+    def get(self, k: int) -> tuple[int, float, np.ndarray]:
+        if k not in self._cache:
+            sl = self.slices[k - 1]
+            m = self.labels[sl] == k
+            hv = self.h[sl][m]
+            hv = hv[np.isfinite(hv)]
+            top = float(np.percentile(hv, 95)) if hv.size else 0.0
+            self._cache[k] = (int(m.sum()), top, np.median(self.lab[sl][m], axis=0))
+        return self._cache[k]
+
+
+def _enclosed_regions(labels: np.ndarray, h: np.ndarray, lab: np.ndarray, cfg: GeometricConfig,
+                      kinds: dict[int, str]) -> np.ndarray:
+    """Find tray floors and fill small holes: regions of unlabelled pixels enclosed by labelled ones."""
+    # Regions are found with the labelled pixels grown by two pixels, so a gap of up to four pixels in a
+    # thin rim (missing depth, an unlucky edge) does not connect a tray floor to the table outside.
+    kernel = np.ones((3, 3), np.uint8)
+    close = np.ones((5, 5), np.uint8)
+    grown = cv2.dilate((labels > 0).astype(np.uint8), close)
+    free = (grown == 0).astype(np.uint8)
+    n, reg, stats, _ = cv2.connectedComponentsWithStats(free, connectivity=4)
+    if n <= 2:
+        return labels
+    hh, ww = labels.shape
+    border = set(np.unique(np.concatenate([reg[0], reg[-1], reg[:, 0], reg[:, -1]])).tolist())
+    out = labels.copy()
+    st = _LabelStats(labels, h, lab)
+    merged: dict[int, int] = {}
+    # Largest regions first: a tray floor claims its rim pieces before small holes are looked at.
+    for r in sorted(range(1, n), key=lambda i: -int(stats[i, cv2.CC_STAT_AREA])):
+        if r in border or stats[r, cv2.CC_STAT_AREA] < 2:
+            continue
+        x, y, w, hgt = (int(stats[r, i]) for i in range(4))
+        x0, y0, x1, y1 = max(0, x - 4), max(0, y - 4), min(ww, x + w + 4), min(hh, y + hgt + 4)
+        region = reg[y0:y1, x0:x1] == r
+        # Give back the pixel ring the dilation took (only pixels nobody owns).
+        region = cv2.dilate(region.astype(np.uint8), close).astype(bool) & (out[y0:y1, x0:x1] == 0)
+        # The outer ring only: objects standing inside the region are not part of its enclosure.
+        outside = np.zeros((y1 - y0 + 2, x1 - x0 + 2), np.uint8)
+        outside[1:-1, 1:-1] = region
+        cv2.floodFill(outside, None, (0, 0), 2)
+        filled = outside[1:-1, 1:-1] != 2
+        ring = cv2.dilate(filled.astype(np.uint8), kernel).astype(bool) & ~filled
+        around = out[y0:y1, x0:x1][ring]
+        around = around[around > 0]
+        if around.size == 0:
+            continue
+        counts = np.bincount(around)
+        owner: int = int(np.argmax(counts))
+        area = int(stats[r, cv2.CC_STAT_AREA])
+        o_area, o_top, o_lab = st.get(merged.get(owner, owner))
+        # Rim pieces split by depth edges: neighbours of the owner's colour count as the same enclosure.
+        group: list[int] = [owner]
+        for kk in np.flatnonzero(counts):
+            k = int(kk)
+            if k != owner and counts[k] > 0.03 * around.size:
+                k_area, k_top, k_lab = st.get(merged.get(k, k))
+                if float(_chroma_distance(k_lab, o_lab)) < cfg.same_color_chroma and k_top >= cfg.tray_min_top_m:
+                    group.append(k)
+        contact = sum(int(counts[k]) for k in group) / around.size
+        g_area = sum(st.get(merged.get(k, k))[0] for k in group)
+        region_h = h[y0:y1, x0:x1][region]
+        region_h = region_h[np.isfinite(region_h)]
+        low = region_h.size == 0 or float(np.median(region_h)) < 0.5 * o_top
+        log.debug("enclosed region %d: area %d owner %d group %s contact %.2f group area %d top %.3f low %s",
+                  r, area, owner, group, contact, g_area, o_top, low)
+        is_tray = (contact >= 0.5 and area >= cfg.tray_floor_ratio * g_area and o_top >= cfg.tray_min_top_m and low)
+        if is_tray or (owner in kinds and contact >= 0.5):
+            kinds[owner] = "tray"
+            for k in group[1:]:
+                out[out == k] = owner
+                merged[k] = owner
+            out[y0:y1, x0:x1][region] = owner
+        elif counts[owner] >= 0.9 * around.size and area < 0.25 * o_area:
+            out[y0:y1, x0:x1][region] = owner  # a hole in an object (no depth, a speck)
+    return out

@@ -1,0 +1,57 @@
+"""Planner backends for the registry (kind ``planner``): the portfolio and each unified-planning engine.
+
+Constructing one imports nothing heavy; the engine is imported only when :meth:`plan` runs.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+from plantorv.knowledge.state import Goal, SymbolicState
+from plantorv.planning import engines
+from plantorv.planning.plan import Plan
+
+
+class EnginePlanner:
+    engine: ClassVar[str] = "auto"
+
+    def __init__(self, timeout_s: float = 60.0, domain: str = "auto", arms: int | None = None) -> None:
+        self.timeout_s = timeout_s
+        self.domain = domain
+        self.arms = arms
+
+    @classmethod
+    def check_available(cls) -> str | None:
+        if cls.engine == "auto":
+            if not any(engines.installed(e) for e in engines.PORTFOLIO):
+                return f"no planning engine installed; {engines.install_hint('lpg')}"
+            return None
+        if not engines.installed(cls.engine):
+            return f"not installed; install with `{engines.install_hint(cls.engine)}`"
+        return None
+
+    def plan(self, state: SymbolicState, goal: Goal, scene_file: str | None = None) -> Plan:
+        from plantorv.planning.solve import plan_goal
+
+        return plan_goal(
+            state, goal, planner=self.engine, timeout_s=self.timeout_s, domain=self.domain, arms=self.arms,
+            scene_file=scene_file,
+        )
+
+
+class AutoPlanner(EnginePlanner):
+    """LPG first, Tamer joins after 1 s (both at once on tiny problems); the first validated plan wins."""
+
+    engine = "auto"
+
+
+class LpgPlanner(EnginePlanner):
+    engine = "lpg"
+
+
+class TamerPlanner(EnginePlanner):
+    engine = "tamer"
+
+
+class AriesPlanner(EnginePlanner):
+    engine = "aries"

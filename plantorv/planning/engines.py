@@ -1,0 +1,230 @@
+"""Run unified-planning engines under a hard wall-clock bound, one forked child process per engine.
+
+Tamer ignores ``solve(timeout=)`` and LPG runs a native binary, so the only bound that always holds is a
+process we can kill: each engine solves in a forked child that is the leader of its own process group,
+and on timeout the whole group (the child and any planner binary it started) gets SIGKILL. Engines and
+``unified_planning.engines`` are imported in the parent *before* forking, so the cost is paid once and
+children racing in parallel start solving at once. The child sends back plain data (action names,
+object names, start, duration) and the parent rebuilds the plan against its own problem and validates it.
+
+LPG-td 1.4 prints temporal plan lines as ``0.0002: (MOVE A B) [5.0000])`` and up-lpg 0.1.3 rejects the
+trailing ``)``; :func:`_patch_lpg` rewrites ``])`` to ``]`` in the plan file before up-lpg parses it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.util
+import multiprocessing as mp
+import os
+import signal
+import time
+from dataclasses import dataclass, field
+from multiprocessing.connection import Connection, wait
+from typing import Any
+
+from plantorv.errors import PlanningError
+from plantorv.logs import get_logger
+
+log = get_logger("planning")
+
+# engine name → (python module, pip package). Only these are ever imported.
+ENGINE_PACKAGES: dict[str, tuple[str, str]] = {
+    "lpg": ("up_lpg", "up-lpg"),
+    "tamer": ("up_tamer", "up-tamer"),
+    "aries": ("up_aries", "up-aries"),
+}
+# Portfolio order: LPG is fastest from ~20 objects on, Tamer on tiny problems (and it completes the
+# search when LPG gives up). See plantorv.planning.solve.portfolio for the staggering.
+PORTFOLIO = ("lpg", "tamer", "aries")
+
+LPG_SEED = 1  # LPG's local search is randomised; a fixed seed makes plans reproducible
+RawAction = tuple[str, str, tuple[str, ...], str]  # start, action name, object names, duration
+
+
+@dataclass
+class EngineOutcome:
+    engine: str
+    status: str  # solved | unsolvable | unsolvable-proven | timeout | error
+    actions: list[RawAction] = field(default_factory=list)
+    seconds: float = 0.0
+    message: str = ""
+
+
+def installed(engine: str) -> bool:
+    module, _ = ENGINE_PACKAGES[engine]
+    return importlib.util.find_spec(module) is not None
+
+
+def install_hint(engine: str) -> str:
+    return f"pip install {ENGINE_PACKAGES[engine][1]}"
+
+
+def require(engine: str) -> None:
+    if engine not in ENGINE_PACKAGES:
+        raise PlanningError(f"unknown planning engine {engine!r}; choose auto or one of: {', '.join(ENGINE_PACKAGES)}")
+    if not installed(engine):
+        raise PlanningError(f"planning engine {engine} is not installed; install it with `{install_hint(engine)}`")
+
+
+_LPG_PATCHED = False
+
+
+def _patch_lpg() -> None:
+    global _LPG_PATCHED
+    if _LPG_PATCHED:
+        return
+    from up_lpg.lpg_planner import LPGEngine
+
+    original = LPGEngine._plan_from_file
+
+    def fixed(self: Any, problem: Any, plan_filename: str, get_item_named: Any) -> Any:
+        with open(plan_filename, encoding="utf-8") as fh:
+            text = fh.read()
+        if "])" in text:
+            with open(plan_filename, "w", encoding="utf-8") as fh:
+                fh.write(text.replace("])", "]"))
+        return original(self, problem, plan_filename, get_item_named)
+
+    LPGEngine._plan_from_file = fixed
+    _LPG_PATCHED = True
+
+
+def preload(engines: list[str]) -> None:
+    """Import the engines (and unified_planning.engines) in this process, so forked children share them."""
+    from unified_planning.environment import get_environment
+
+    env = get_environment()
+    env.credits_stream = None
+    for name in engines:
+        env.factory.engine(name)
+        if name == "lpg":
+            _patch_lpg()
+
+
+def _solve_in_child(conn: Connection, engine: str, problem: Any) -> None:
+    os.setpgid(0, 0)  # own group: the parent kills planner binaries with us
+    t0 = time.perf_counter()
+    try:
+        from unified_planning.engines import PlanGenerationResultStatus as S
+
+        problem.environment.credits_stream = None
+        if engine == "aries":
+            os.environ.setdefault("ARIES_ROLL", "false")  # avoids the action-rolling panic (dependencies.md §1.6)
+        params = {"-seed": str(LPG_SEED)} if engine == "lpg" else None
+        with problem.environment.factory.OneshotPlanner(name=engine, params=params) as planner:
+            planner.skip_checks = True  # LPG "does not support" bounded types yet solves them
+            result = planner.solve(problem)
+        status = result.status
+        actions: list[RawAction] = []
+        if status in (S.SOLVED_SATISFICING, S.SOLVED_OPTIMALLY) and result.plan is not None:
+            plan = result.plan
+            if not hasattr(plan, "timed_actions"):
+                raise RuntimeError(f"{engine} returned a {type(plan).__name__}, not a time-triggered plan")
+            for start, ai, d in plan.timed_actions:
+                actions.append((str(start), ai.action.name, tuple(str(x) for x in ai.actual_parameters), str(d)))
+            outcome = EngineOutcome(engine, "solved", actions)
+        elif status == S.UNSOLVABLE_PROVEN:
+            outcome = EngineOutcome(engine, "unsolvable-proven")
+        elif status == S.UNSOLVABLE_INCOMPLETELY:
+            outcome = EngineOutcome(engine, "unsolvable")
+        elif status == S.TIMEOUT:
+            outcome = EngineOutcome(engine, "timeout")
+        else:
+            msgs = "; ".join(m.message.strip()[:200] for m in result.log_messages or [])
+            outcome = EngineOutcome(engine, "error", message=f"{status.name} {msgs}".strip())
+    except BaseException as exc:  # noqa: BLE001 - everything goes back to the parent as a result
+        outcome = EngineOutcome(engine, "error", message=f"{type(exc).__name__}: {' '.join(str(exc).split())[:300]}")
+    outcome.seconds = time.perf_counter() - t0
+    try:
+        conn.send(outcome)
+    finally:
+        conn.close()
+        os._exit(0)
+
+
+@dataclass
+class _Running:
+    engine: str
+    proc: Any
+    conn: Connection
+    started: float
+
+
+def _kill(run: _Running) -> None:
+    pid = run.proc.pid
+    if pid is not None:
+        for target in (lambda: os.killpg(pid, signal.SIGKILL), lambda: os.kill(pid, signal.SIGKILL)):
+            with contextlib.suppress(ProcessLookupError, PermissionError):
+                target()
+    run.proc.join(timeout=1.0)
+    run.conn.close()
+
+
+def _start(ctx: Any, engine: str, problem: Any) -> _Running:
+    parent_end, child_end = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_solve_in_child, args=(child_end, engine, problem), daemon=True)
+    proc.start()
+    child_end.close()
+    return _Running(engine, proc, parent_end, time.perf_counter())
+
+
+def race(
+    problem: Any,
+    engines: list[str],
+    timeout_s: float,
+    accept: Any,
+    delays: dict[str, float] | None = None,
+) -> tuple[EngineOutcome, list[EngineOutcome]]:
+    """Run ``engines`` in children; return the first solved outcome that ``accept`` takes.
+
+    ``delays`` staggers the portfolio: an engine starts that many seconds after the first one, or at
+    once when every running engine has given up, so a fast engine keeps both cores to itself on the
+    problems it wins. ``accept(outcome) -> bool`` is the parent-side validation. Returns (winner, all
+    outcomes); the winner is the last failing outcome when none is accepted. Every child still running
+    is killed on return, and the whole call never outlasts ``timeout_s`` by more than the kill.
+    """
+    for e in engines:
+        require(e)
+    preload(engines)
+    ctx = mp.get_context("fork")
+    t_begin = time.perf_counter()
+    deadline = t_begin + timeout_s
+    waiting = sorted(engines, key=lambda e: (delays or {}).get(e, 0.0))
+    running: list[_Running] = []
+    outcomes: list[EngineOutcome] = []
+    try:
+        while waiting or running:
+            now = time.perf_counter()
+            while waiting and (not running or now - t_begin >= (delays or {}).get(waiting[0], 0.0)):
+                running.append(_start(ctx, waiting.pop(0), problem))
+            left = deadline - time.perf_counter()
+            if left <= 0:
+                break
+            if waiting:
+                left = min(left, max(0.0, t_begin + (delays or {}).get(waiting[0], 0.0) - time.perf_counter()))
+            ready = wait([r.conn for r in running], timeout=left)
+            for ready_conn in ready:
+                run = next(r for r in running if r.conn is ready_conn)
+                running.remove(run)
+                try:
+                    outcome: EngineOutcome = run.conn.recv()
+                except (EOFError, OSError):
+                    code = run.proc.exitcode
+                    outcome = EngineOutcome(run.engine, "error", message=f"engine process died (exit code {code})")
+                    outcome.seconds = time.perf_counter() - run.started
+                _kill(run)
+                outcomes.append(outcome)
+                log.info("%s: %s in %.3f s %s", outcome.engine, outcome.status, outcome.seconds, outcome.message)
+                if outcome.status == "solved" and accept(outcome):
+                    return outcome, outcomes
+                if outcome.status == "unsolvable-proven":
+                    return outcome, outcomes
+        for run in running:
+            outcomes.append(EngineOutcome(run.engine, "timeout", seconds=time.perf_counter() - run.started))
+        for e in waiting:
+            outcomes.append(EngineOutcome(e, "timeout", message="not started before the deadline"))
+    finally:
+        for run in running:
+            _kill(run)
+    return outcomes[-1], outcomes

@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.plantorv-installed
 PYTEST_WORKERS ?= 2
 
-.PHONY: setup demo test lint bench reliability clean
+.PHONY: setup demo test lint bench clean
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -16,7 +16,7 @@ $(STAMP): pyproject.toml
 setup: $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/plantorv demo-scene
+	$(BIN)/plantorv solve "put blocks in matching trays"
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -n $(PYTEST_WORKERS) -p no:cacheprovider -ra

@@ -77,7 +77,7 @@ def _median(xs: list[float | None]) -> float | None:
 
 
 def _family(label: str, cases: list[tuple[int, tuple[SymbolicState, Goal]]], cap: float,
-            repeat: int) -> tuple[list[Row], dict[int, float]]:
+            repeat: int, quality: bool = False) -> tuple[list[Row], dict[int, float]]:
     rows: list[Row] = []
     auto_by_n: dict[int, float] = {}
     for n, (state, goal) in cases:
@@ -105,6 +105,9 @@ def _family(label: str, cases: list[tuple[int, tuple[SymbolicState, Goal]]], cap
         fastest = min(solved, key=lambda e: solved[e]) if solved else "none"
         notes = [f"{e} {med[e]:.3f} s ({acts[e]} acts)" if med[e] is not None else f"{e} > {cap:g} s cap"
                  for e in ("lpg", "tamer")]
+        if quality:  # plan length matters on a robot: LPG's -quality mode, once
+            tq, kq, _ = _solve_time(problem, ["lpg-quality"], cap, {})
+            notes.append(f"lpg-quality {tq:.3f} s ({kq} acts)" if tq is not None else f"lpg-quality > {cap:g} s")
         tamer = med["tamer"]
         vs_tamer = f"auto/tamer {ta / tamer:.3f}" if tamer else f"auto/tamer < {ta / cap:.3f} (tamer capped at {cap:g} s)"
         rows.append(Row(GROUP, f"{label} N={n}: auto vs fastest engine", ta, fastest, solved.get(fastest),
@@ -201,7 +204,8 @@ def run(quick: bool = False) -> list[Row]:
     if 100 in auto_tray and 50 in auto_tray:
         rows.append(Row(GROUP, "tray sorting auto: time(N=100) vs time(N=50)", auto_tray[100], "auto N=50",
                         auto_tray[50], "target ratio ≤ 2.5"))
-    tower_rows, _ = _family("tower from 3 scattered stacks", [(n, tower_task(n)) for n in tower_ns], cap, repeat)
+    tower_rows, _ = _family("tower from 3 scattered stacks", [(n, tower_task(n)) for n in tower_ns], cap, repeat,
+                            quality=True)
     rows += tower_rows
     rows.append(_end_to_end(10 if quick else 20, 1 if quick else 5))
     return rows

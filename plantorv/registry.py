@@ -39,6 +39,7 @@ _TABLE: tuple[BackendSpec, ...] = (
                 "the frame's depth registered into the colour image (embedded)", True),
     BackendSpec("planner", "auto", "plantorv.planning.backends", "AutoPlanner", "portfolio: LPG first, Tamer joins after 1 s (at once on tiny problems); first validated plan wins", True),
     BackendSpec("planner", "lpg", "plantorv.planning.backends", "LpgPlanner", "LPG-td via up-lpg (temporal plan parse fixed)"),
+    BackendSpec("planner", "lpg-quality", "plantorv.planning.backends", "LpgQualityPlanner", "LPG-td -quality: slower, shorter plans"),
     BackendSpec("planner", "tamer", "plantorv.planning.backends", "TamerPlanner", "Tamer via up-tamer, bounded by a killable process"),
     BackendSpec("planner", "aries", "plantorv.planning.backends", "AriesPlanner", "Aries via up-aries (optional, 85 MB)"),
     BackendSpec("segmenter", "sam-onnx", "plantorv.perception.segmenters.sam_onnx", "SamOnnxSegmenter",

@@ -41,3 +41,14 @@ def assert_one_line_error(result: CliResult, *needles: str) -> None:
     assert "Traceback" not in result.err
     for n in needles:
         assert n in lines[0], (n, lines[0])
+
+
+def assert_error_line(result: CliResult, *needles: str) -> None:
+    """Exit 2 and exactly one ``plantorv: error:`` line naming every needle (progress lines may precede it)."""
+    assert result.code == 2, (result.code, result.out, result.err)
+    assert "Traceback" not in result.err
+    errors = [ln for ln in result.err.splitlines() if ln.startswith("plantorv: error:")]
+    assert len(errors) == 1, result.err
+    assert result.err.rstrip().splitlines()[-1] == errors[0]
+    for n in needles:
+        assert n in errors[0], (n, errors[0])

@@ -88,7 +88,7 @@ def plan(
     instruction: str = typer.Argument(None, help="What to do, in English."),
     out: Path = typer.Option(..., "-o", "--out", help="Plan JSON to write."),
     goal: str = typer.Option(None, "--goal", help="Goal atoms instead of an instruction: 'in(a,t), on(b,c)'."),
-    planner: str = typer.Option("auto", "--planner", help="auto (portfolio: LPG first, Tamer joins), lpg, tamer or aries."),
+    planner: str = typer.Option("auto", "--planner", help="auto (portfolio: LPG first, Tamer joins), lpg, lpg-quality (shorter plans), tamer or aries."),
     timeout: float = typer.Option(60.0, "--timeout", help="Hard wall-clock bound for the engines, seconds."),
     domain: str = typer.Option("auto", "--domain", help="auto, tray-sorting, stacking or tabletop."),
     arms: int = typer.Option(None, "--arms", help="Number of arms (extra arms mirror the first across the table)."),

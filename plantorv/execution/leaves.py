@@ -166,7 +166,7 @@ class RunMotion(py_trees.behaviour.Behaviour):
         if wp.kind == "grip" and not state.object_detected:
             raise _Failure(f"grasp missed: the gripper closed on {prim.object!r} without detecting an object")
         if wp.kind == "release" and prim.kind == "place" and prim.place is not None and self.ctx.belief is not None:
-            self.ctx.belief.moved(prim.object, prim.place.x, prim.place.y, prim.place.bottom_z, prim.yaw_rad)
+            self.ctx.belief.moved(prim.object, prim.place.x, prim.place.y, prim.place.bottom_z, prim.place.yaw)
         return True
 
     def _issue_next(self, robot: Robot) -> Status:
@@ -177,6 +177,9 @@ class RunMotion(py_trees.behaviour.Behaviour):
             if self.ctx.belief is None:
                 raise _Failure("no scene: execution needs the scene to compute targets")
             start = robot.tcp_pose() if self._primitive is None else self._primitive.end_pose
+            if self._primitive is None:
+                # Check the whole action first (grasp yaw, a free place spot), so it fails before the arm moves.
+                primitives.preview(self.ctx.belief.copy(), self._steps, start, self.ctx.motion)
             self._primitive = primitives.build(self.ctx.belief, self._steps.pop(0), start, self.ctx.motion)
             self.record.primitives.append(self._primitive)
             self._queue = list(self._primitive.waypoints)

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from plantorv.errors import ExecutionError
+from plantorv.execution import placement
 from plantorv.execution.poses import TcpPose, Waypoint
-from plantorv.execution.robot import GRIPPER_MAX_WIDTH_M
-from plantorv.execution.targets import Belief, ObjectPose, grip_width
+from plantorv.execution.targets import Belief, ObjectPose
 from plantorv.model.base import Frozen
 from plantorv.planning.plan import MotionStep
 
@@ -39,12 +39,13 @@ class MotionConfig(Frozen):
 
 @dataclass(frozen=True, slots=True)
 class PlaceTarget:
-    """Where a held object goes: footprint centre and the height its bottom will rest at."""
+    """Where a held object goes: footprint centre, the height its bottom will rest at, its yaw there."""
 
     x: float
     y: float
     bottom_z: float
     description: str
+    yaw: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -94,49 +95,66 @@ def _yaw_of(pose: TcpPose) -> float:
 
 def pick(belief: Belief, step: MotionStep, start: TcpPose, cfg: MotionConfig) -> Primitive:
     obj = belief.pose_of(step.object)
-    opening, _ = grip_width(obj)
     z = obj.top_m[2] - _grasp_depth(obj, cfg)
-    wps = _shape(start, obj.xy[0], obj.xy[1], z, obj.yaw_rad, cfg, Waypoint(name="close", kind="grip", width_m=0.0))
-    wps.insert(0, Waypoint(name="open", kind="release", width_m=opening))
-    return Primitive("pick", step.object, None, tuple(wps), yaw_rad=obj.yaw_rad)
+    grasp = placement.choose_grasp(belief, step.object, z)
+    wps = _shape(start, obj.xy[0], obj.xy[1], z, grasp.yaw, cfg, Waypoint(name="close", kind="grip", width_m=0.0))
+    wps.insert(0, Waypoint(name="open", kind="release", width_m=grasp.opening_m))
+    # The object keeps this turn relative to the tool until it is put down.
+    belief.grasp_offsets[obj.scene_id] = grasp.yaw - obj.yaw_rad
+    return Primitive("pick", step.object, None, tuple(wps), yaw_rad=grasp.yaw)
 
 
-def place_target(belief: Belief, step: MotionStep, cfg: MotionConfig) -> PlaceTarget:
+def place_target(belief: Belief, step: MotionStep, cfg: MotionConfig, tool_yaw: float = 0.0) -> tuple[PlaceTarget, placement.Spot]:
+    """Where the held object goes and with which tool yaw and opening; raises when nowhere is clear."""
     kind, target = step.target_kind, step.target
+    obj = belief.pose_of(step.object)
+    depth = _grasp_depth(obj, cfg)
     if kind == "tray" and target:
-        tray = belief.pose_of(target)
-        x, y = belief.tray_slot(step.object, target)
-        return PlaceTarget(x, y, tray.top_m[2] + cfg.tray_drop_m, f"into tray {target}")
-    if kind == "block" and target:
-        lower = belief.pose_of(target)
-        return PlaceTarget(lower.xy[0], lower.xy[1], lower.top_m[2] + cfg.place_gap_m, f"on top of {target}")
-    if kind == "region" and target:
-        x, y = belief.region_center(target)
-        return PlaceTarget(x, y, cfg.place_gap_m, f"in region {target}")
-    if kind == "table" or (kind is None and target is None):
-        x, y = belief.free_spot(step.object, cfg.reach_m)
-        return PlaceTarget(x, y, cfg.place_gap_m, "on a free table spot")
-    raise ExecutionError(f"place step for {step.object!r} has target {target!r} of kind {kind!r}, which execution cannot resolve")
+        bottom = belief.pose_of(target).top_m[2] + cfg.tray_drop_m
+        spot = placement.tray_spot(belief, step.object, target, bottom, depth, tool_yaw)
+        what = f"into tray {target}"
+    elif kind == "block" and target:
+        bottom = belief.pose_of(target).top_m[2] + cfg.place_gap_m
+        spot = placement.block_spot(belief, step.object, target, bottom, depth, tool_yaw)
+        what = f"on top of {target}"
+    elif kind == "region" and target:
+        bottom = cfg.place_gap_m
+        spot = placement.region_spot(belief, step.object, target, bottom, depth, tool_yaw)
+        what = f"in region {target}"
+    elif kind == "table" or (kind is None and target is None):
+        bottom = cfg.place_gap_m
+        spot = placement.table_spot(belief, step.object, cfg.reach_m, bottom, depth, tool_yaw)
+        what = "on a free table spot"
+    else:
+        raise ExecutionError(f"place step for {step.object!r} has target {target!r} of kind {kind!r}, which execution cannot resolve")
+    return PlaceTarget(spot.x, spot.y, bottom, what, spot.object_yaw), spot
 
 
 def place(belief: Belief, step: MotionStep, start: TcpPose, cfg: MotionConfig) -> Primitive:
     obj = belief.pose_of(step.object)
-    tgt = place_target(belief, step, cfg)
+    tgt, spot = place_target(belief, step, cfg, _yaw_of(start))  # the object turns with the tool
     z = tgt.bottom_z + obj.height_m - _grasp_depth(obj, cfg)
-    yaw = _yaw_of(start)  # the object turns with the tool, so the tool yaw is the object's yaw
-    if step.target and step.target_kind in ("tray", "block"):
-        # Square the object up with the tray or the block below: the turn of the wrist nearest to now.
-        base = belief.pose_of(step.target).yaw_rad
-        yaw = base + round((yaw - base) / (math.pi / 2)) * (math.pi / 2)
-    opening = min(obj.width_m + 0.02, GRIPPER_MAX_WIDTH_M) if obj.width_m > 0 else GRIPPER_MAX_WIDTH_M
-    wps = _shape(start, tgt.x, tgt.y, z, yaw, cfg, Waypoint(name="open", kind="release", width_m=opening))
-    return Primitive("place", step.object, step.target, tuple(wps), place=tgt, yaw_rad=yaw)
+    wps = _shape(start, tgt.x, tgt.y, z, spot.tool_yaw, cfg, Waypoint(name="open", kind="release", width_m=spot.opening_m))
+    return Primitive("place", step.object, step.target, tuple(wps), place=tgt, yaw_rad=spot.tool_yaw)
 
 
 def build(belief: Belief, step: MotionStep, start: TcpPose, cfg: MotionConfig) -> Primitive:
     if step.kind == "pick":
         return pick(belief, step, start, cfg)
     return place(belief, step, start, cfg)
+
+
+def preview(belief: Belief, steps: list[MotionStep] | tuple[MotionStep, ...], start: TcpPose, cfg: MotionConfig) -> list[Primitive]:
+    """Every primitive of ``steps`` in order, updating ``belief`` as if each place happened (pass a
+    copy to only check that an action can be carried out: this raises before anything moves)."""
+    out = []
+    for step in steps:
+        prim = build(belief, step, start, cfg)
+        if prim.place is not None:
+            belief.moved(prim.object, prim.place.x, prim.place.y, prim.place.bottom_z, prim.place.yaw)
+        out.append(prim)
+        start = prim.end_pose
+    return out
 
 
 def home_pose(cfg: MotionConfig, x: float = 0.25, y: float = 0.0) -> TcpPose:

@@ -20,6 +20,10 @@ from plantorv.model.transform import Transform
 log = get_logger("execution")
 
 GRIPPER_MAX_WIDTH_M = 0.085  # Robotiq 2F-85 stroke
+# 2F-85 fingertip geometry (the simulator's contact model and execution's clearance checks share it).
+FINGER_PAD_WIDTH_M = 0.022  # pad extent along the tool x axis (across the closing direction)
+FINGER_THICKNESS_M = 0.010  # finger extent along the closing direction, outside the pad face
+FINGER_PAD_HEIGHT_M = 0.02  # how far the pad face reaches up from the fingertip
 
 
 @dataclass(frozen=True, slots=True)

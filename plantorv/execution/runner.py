@@ -153,13 +153,9 @@ def dry_run(plan: Plan, scene: Scene, *, motion: MotionConfig | None = None, sta
     pose = start or primitives.home_pose(cfg)
     out: list[tuple[PlanAction, list[Primitive]]] = []
     for action in execution_order(plan):
-        prims = []
-        for step in action.steps:
-            prim = primitives.build(belief, step, pose, cfg)
-            if prim.place is not None:
-                belief.moved(prim.object, prim.place.x, prim.place.y, prim.place.bottom_z, prim.yaw_rad)
-            prims.append(prim)
-            pose = prim.end_pose
+        prims = primitives.preview(belief, action.steps, pose, cfg)
+        if prims:
+            pose = prims[-1].end_pose
         out.append((action, prims))
     return out
 

@@ -17,7 +17,14 @@ from plantorv.errors import RobotError, SafetyError, SimError
 from plantorv.execution import kinematics
 from plantorv.execution.poses import TcpPose
 from plantorv.execution.primitives import ROBOTIQ_2F85_TCP_OFFSET_M
-from plantorv.execution.robot import GRIPPER_MAX_WIDTH_M, GripperState, Robot
+from plantorv.execution.robot import (
+    FINGER_PAD_HEIGHT_M,
+    FINGER_PAD_WIDTH_M,
+    FINGER_THICKNESS_M,
+    GRIPPER_MAX_WIDTH_M,
+    GripperState,
+    Robot,
+)
 from plantorv.execution.safety import SafetyLimits
 from plantorv.logs import get_logger
 from plantorv.model.transform import Transform
@@ -27,8 +34,6 @@ log = get_logger("execution")
 
 JOINT_SPEED_RAD_S = 1.05  # ur_rtde's moveJ default: a conservative joint speed bound
 GRIPPER_SPEED_M_S = 0.15  # 2F-85 at full speed
-FINGER_PAD_M = 0.02  # fingertip pad size (height and width)
-FINGER_THICKNESS_M = 0.008
 
 
 def _yaw(rot: np.ndarray) -> float:
@@ -137,23 +142,25 @@ class SimRobot(Robot):
         return self._seg is None
 
     def _finger_collision(self) -> str | None:
-        """The object a fingertip pad has run into, if any (pads either side of the TCP along tool y)."""
+        """The object a fingertip has run into, if any (fingers either side of the TCP along tool y)."""
         m = self._world_tcp()
         z = float(m[2, 3])
         placed = self.world.placed
         if not placed or z >= max(o.top_z for o in placed):
             return None  # above everything: the common case while traversing
         ax, ay = m[:2, 0], m[:2, 1]
-        for side in (-1.0, 1.0):
-            for along in (-FINGER_PAD_M / 2, 0.0, FINGER_PAD_M / 2):
-                x, y = (m[:2, 3] + side * (self._width / 2 + FINGER_THICKNESS_M / 2) * ay + along * ax).tolist()
-                for obj in placed:
-                    fp = obj.footprint()
-                    if not fp.contains_point(x, y):
-                        continue
-                    floor = obj.surface_z if obj.kind == "tray" and fp.shrunk(obj.wall_m).contains_point(x, y) else obj.top_z
-                    if obj.z - 1e-6 <= z < floor - 1e-3:
-                        return f"a finger hit {obj.id!r} at ({x:.3f}, {y:.3f}, {z:.3f})"
+        # Sample each finger's footprint (pad face to outer face × pad width), not just its centre line.
+        offsets = [(side * (self._width / 2 + f * FINGER_THICKNESS_M), along * FINGER_PAD_WIDTH_M / 2)
+                   for side in (-1.0, 1.0) for f in (0.1, 0.5, 1.0) for along in (-1.0, 0.0, 1.0)]
+        for across, along in offsets:
+            x, y = (m[:2, 3] + across * ay + along * ax).tolist()
+            for obj in placed:
+                fp = obj.footprint()
+                if not fp.contains_point(x, y):
+                    continue
+                floor = obj.surface_z if obj.kind == "tray" and fp.shrunk(obj.wall_m).contains_point(x, y) else obj.top_z
+                if obj.z - 1e-6 <= z < floor - 1e-3:
+                    return f"a finger hit {obj.id!r} at ({x:.3f}, {y:.3f}, {z:.3f})"
         return None
 
     def _stop(self) -> None:
@@ -178,7 +185,7 @@ class SimRobot(Robot):
         obj = self.world.top_object_at(x, y)
         if obj is None or obj.kind == "tray":
             return None
-        if not (obj.z - 1e-3 <= z <= obj.top_z - 1e-3 and z + FINGER_PAD_M > obj.z):
+        if not (obj.z - 1e-3 <= z <= obj.top_z - 1e-3 and z + FINGER_PAD_HEIGHT_M > obj.z):
             return None
         # Fingers close along the tool y axis: the object's extent in that direction.
         rel = _yaw(m[:3, :3]) - obj.yaw

@@ -22,6 +22,7 @@ from plantorv.model.rig import RGBDRig
 from plantorv.model.scene import Scene, SceneObject
 
 GRIP_CLEARANCE_M = 0.02  # opening beyond the object's width before closing
+TRAY_WALL_M = 0.005  # wall and floor thickness of the trays (the simulator's trays are built the same)
 ELONGATED_RATIO = 1.5  # major/minor extent above which the object is treated as a bar (yaw mod 180°)
 MAX_PCA_PIXELS = 4000
 log = get_logger("execution")
@@ -42,6 +43,16 @@ class ObjectPose:
     @property
     def xy(self) -> tuple[float, float]:
         return (self.top_m[0], self.top_m[1])
+
+    @property
+    def bottom_z(self) -> float:
+        # A tray's top_m is the centre of its floor (where things are put), not of its rim.
+        return self.top_m[2] - (TRAY_WALL_M if self.kind == "tray" else self.height_m)
+
+    @property
+    def rim_z(self) -> float:
+        """Height of the highest point (a tray: its rim)."""
+        return self.bottom_z + self.height_m if self.kind == "tray" else self.top_m[2]
 
     def moved_to(self, x: float, y: float, bottom_z: float, yaw: float) -> ObjectPose:
         return replace(self, top_m=(x, y, bottom_z + self.height_m), yaw_rad=yaw)
@@ -110,33 +121,80 @@ def footprint_axes(obj: SceneObject, rig: RGBDRig | None, top_z_base_m: float) -
     if math.sqrt(max(evals.max(), 0.0) / max(evals.min(), 1e-18)) < ELONGATED_RATIO:
         # Near-square footprint: the covariance is isotropic and its eigenvectors are arbitrary, so
         # take the axis of the minimum-area rectangle instead (meaningful modulo 90°).
-        (_, _), (w, h), angle = cv2.minAreaRect((centred * 1000.0).astype(np.float32))
+        (_, _), _, angle = cv2.minAreaRect((centred * 1000.0).astype(np.float32))
         yaw = math.radians(angle)
-        return yaw, max(w, h) / 1000.0, min(w, h) / 1000.0
-    minor = np.array([-major[1], major[0]])
-    yaw = math.atan2(float(major[1]), float(major[0]))
-    return yaw, float(np.ptp(centred @ major)), float(np.ptp(centred @ minor))
+    else:
+        yaw = math.atan2(float(major[1]), float(major[0]))
+    # Extents measured along and across the yaw (OpenCV's side/angle pairing changed across versions).
+    axis = np.array([math.cos(yaw), math.sin(yaw)])
+    along, across = float(np.ptp(centred @ axis)), float(np.ptp(centred @ np.array([-axis[1], axis[0]])))
+    if across > along:
+        yaw, along, across = yaw + math.pi / 2, across, along
+    return yaw, along, across
+
+
+def _pixel_grasp(obj: SceneObject, rig: RGBDRig | None) -> bool:
+    return obj.grasp_px is not None and bool(obj.grasp_depth_mm) and rig is not None and rig.T_base_camera is not None
+
+
+def footprint_sides(obj: SceneObject, yaw: float, mask_sides: tuple[float, float] | None) -> tuple[float, float] | None:
+    """(extent along ``yaw``, extent across it) of the object's own footprint.
+
+    ``footprint_m`` when perception gives it. Otherwise the base-frame axis-aligned ``size_m`` is
+    un-rotated by the mask's yaw; the mask outline itself is only an upper bound, since a camera
+    looking down at an angle also sees the sides (a 45 mm block's silhouette on its top plane is
+    ~70 mm long).
+    """
+    if obj.footprint_m is not None:
+        long, short = max(obj.footprint_m), min(obj.footprint_m)
+        if mask_sides is not None and mask_sides[1] > mask_sides[0]:
+            return short, long  # the mask's yaw axis is its short side
+        return long, short
+    if obj.size_m is None or mask_sides is None:
+        return None
+    c, s = abs(math.cos(yaw)), abs(math.sin(yaw))
+    sx, sy = float(obj.size_m[0]), float(obj.size_m[1])
+    det = c * c - s * s
+    if abs(det) > 0.25:
+        along, across = (c * sx - s * sy) / det, (c * sy - s * sx) / det
+    else:  # near 45°: the box cannot tell the sides apart; take a square of the same box
+        along = across = (sx + sy) / 2.0 / (c + s)
+    if along <= 0.0 or across <= 0.0:
+        return None
+    return min(along, mask_sides[0]), min(across, mask_sides[1])
 
 
 def object_pose(obj: SceneObject, rig: RGBDRig | None, kind: str) -> ObjectPose:
     top = grasp_point(obj, rig)
     size = obj.size_m
     height = float(size[2]) if size is not None else float(max(top[2], 0.0))
+    if kind == "tray" and size is not None and not _pixel_grasp(obj, rig) and obj.position_base_m is not None:
+        top[2] = obj.position_base_m[2] - size[2] / 2.0 + TRAY_WALL_M  # the floor, not the rim
     plane_z = float(top[2])
     if kind == "tray" and size is not None:
         plane_z = float(size[2])  # the mask outlines the rim, not the floor the grasp point is on
     axes = footprint_axes(obj, rig, plane_z)
     if axes is not None:
         yaw, length, width = axes
+        sides = footprint_sides(obj, yaw, (length, width))
+        if sides is not None:
+            length, width = sides
     elif size is not None:
         yaw, length, width = 0.0, float(max(size[0], size[1])), float(min(size[0], size[1]))
         if size[1] > size[0]:
             yaw = math.pi / 2
+        if obj.footprint_m is not None:  # no mask to turn it by: the sides are still right for the grip
+            length, width = float(max(obj.footprint_m)), float(min(obj.footprint_m))
     else:
         yaw, length, width = 0.0, 0.0, 0.0
+    if width > length:  # keep yaw along the longer side
+        yaw, length, width = yaw + math.pi / 2, width, length
     # A square footprint looks the same every 90°; a bar every 180°: turn the wrist as little as possible.
-    period = math.pi if width > 0 and length / width > ELONGATED_RATIO else math.pi / 2
-    return ObjectPose(obj.id, kind, (float(top[0]), float(top[1]), float(top[2])), wrap_yaw(yaw, period), width, length, height)
+    return ObjectPose(obj.id, kind, (float(top[0]), float(top[1]), float(top[2])), wrap_yaw(yaw, yaw_period(length, width)), width, length, height)
+
+
+def yaw_period(length: float, width: float) -> float:
+    return math.pi if width > 0 and length / width > ELONGATED_RATIO else math.pi / 2
 
 
 def grip_width(pose: ObjectPose) -> tuple[float, float]:
@@ -152,11 +210,14 @@ def grip_width(pose: ObjectPose) -> tuple[float, float]:
 class Belief:
     """Execution's view of where every plan symbol is, updated as objects are moved."""
 
-    def __init__(self, poses: dict[str, ObjectPose], symbols: dict[str, str], state: SymbolicState) -> None:
+    def __init__(self, poses: dict[str, ObjectPose], symbols: dict[str, str], state: SymbolicState, rig: RGBDRig | None = None) -> None:
         self.poses = dict(poses)  # scene id → pose
         self.symbols = dict(symbols)  # plan symbol → scene id
         self.state = state
+        self.rig = rig
         self.problems: dict[str, str] = {}  # scene id → why it has no pose
+        # scene id → tool yaw − object yaw of the current grasp (0 or 90°): what a place turns it by
+        self.grasp_offsets: dict[str, float] = {}
 
     @classmethod
     def from_scene(cls, scene: Scene, symbols: dict[str, str], state: SymbolicState) -> Belief:
@@ -169,9 +230,15 @@ class Belief:
                 poses[obj.id] = object_pose(obj, scene.rig, kind)
             except ExecutionError as exc:
                 problems[obj.id] = str(exc)  # only an error if the plan touches it (raised from pose_of)
-        belief = cls(poses, symbols or {o.symbol: o.scene_id for o in state.objects}, state)
+        belief = cls(poses, symbols or {o.symbol: o.scene_id for o in state.objects}, state, scene.rig)
         belief.problems = problems
         return belief
+
+    def copy(self) -> Belief:
+        """An independent belief to try an action's primitives on (poses are immutable values)."""
+        b = Belief(self.poses, self.symbols, self.state, self.rig)
+        b.problems, b.grasp_offsets = dict(self.problems), dict(self.grasp_offsets)
+        return b
 
     def scene_id(self, symbol: str) -> str:
         return self.symbols.get(symbol, symbol)
@@ -183,65 +250,22 @@ class Belief:
             raise ExecutionError(f"plan object {symbol!r} (scene id {sid!r}) has no usable position: {why}")
         return self.poses[sid]
 
-    def region_center(self, symbol: str) -> tuple[float, float]:
+    def region(self, symbol: str) -> tuple[tuple[float, float], float]:
+        """(centre in the base frame, radius) of a plan region."""
         for r in self.state.regions:
             if r.symbol == symbol:
-                return (float(r.center_m[0]), float(r.center_m[1]))
+                c = np.array(r.center_m, dtype=float)
+                if self.state.frame == "camera":
+                    if self.rig is None or self.rig.T_base_camera is None:
+                        raise ExecutionError(f"plan region {symbol!r} is in the camera frame and the scene's rig has no T_base_camera; run plantorv calibrate")
+                    c = self.rig.T_base_camera.apply(c)
+                return (float(c[0]), float(c[1])), float(r.radius_m)
         raise ExecutionError(f"plan region {symbol!r} is not in the plan's state; re-plan for this scene")
+
+    def region_center(self, symbol: str) -> tuple[float, float]:
+        return self.region(symbol)[0]
 
     def moved(self, symbol: str, x: float, y: float, bottom_z: float, yaw: float) -> None:
         sid = self.scene_id(symbol)
         self.poses[sid] = self.poses[sid].moved_to(x, y, bottom_z, yaw)
-
-    def free_spot(self, symbol: str, reach: tuple[float, float], margin_m: float = 0.03) -> tuple[float, float]:
-        """A table spot within reach that no other object's footprint covers (nearest to where it was)."""
-        me = self.pose_of(symbol)
-        radius = max(me.length_m, me.width_m) / 2.0 + margin_m
-        others = [p for sid, p in self.poses.items() if sid != me.scene_id]
-        best: tuple[float, tuple[float, float]] | None = None
-        for r in np.linspace(reach[0] + radius, reach[1] - radius, 8):
-            for a in np.linspace(-math.pi / 2, math.pi / 2, 25):
-                x, y = float(r * math.cos(a)), float(r * math.sin(a))
-                if all(math.hypot(x - o.xy[0], y - o.xy[1]) > radius + max(o.length_m, o.width_m) / 2.0 for o in others):
-                    d = math.hypot(x - me.xy[0], y - me.xy[1])
-                    if best is None or d < best[0]:
-                        best = (d, (x, y))
-        if best is None:
-            raise ExecutionError(f"no free table spot within reach to put {symbol!r} down")
-        return best[1]
-
-    def tray_slot(self, symbol: str, tray_symbol: str, wall_m: float = 0.008) -> tuple[float, float]:
-        """A spot on the tray floor clear of what is already in it.
-
-        Slots fill from one end of the tray's long axis so a second object still fits beside the first.
-        """
-        me, tray = self.pose_of(symbol), self.pose_of(tray_symbol)
-        clearance = 0.005
-
-        def radius(p: ObjectPose) -> float:
-            return max(p.length_m, p.width_m) / 2.0 + clearance
-
-        r_me = radius(me)
-        ax = np.array([math.cos(tray.yaw_rad), math.sin(tray.yaw_rad)])
-        ay = np.array([-ax[1], ax[0]])
-        hx = max(tray.length_m / 2.0 - wall_m - r_me, 0.0)
-        hy = max(tray.width_m / 2.0 - wall_m - r_me, 0.0)
-        inside = []
-        for sid, p in self.poses.items():
-            if sid in (me.scene_id, tray.scene_id):
-                continue
-            d = np.array(p.xy) - np.array(tray.xy)
-            if abs(float(d @ ax)) <= tray.length_m / 2.0 and abs(float(d @ ay)) <= tray.width_m / 2.0:
-                inside.append(p)
-        best: tuple[float, tuple[float, float]] | None = None
-        for u in np.linspace(-hx, hx, 7):
-            for v in np.linspace(-hy, hy, 5):
-                x, y = (np.array(tray.xy) + u * ax + v * ay).tolist()
-                if all(math.hypot(x - o.xy[0], y - o.xy[1]) > r_me + radius(o) for o in inside):
-                    rank = u + 1e-3 * abs(v)
-                    if best is None or rank < best[0]:
-                        best = (rank, (float(x), float(y)))
-        if best is None:
-            log.warning("tray %s has no free spot for %s; placing it on top of what is there", tray_symbol, symbol)
-            return tray.xy
-        return best[1]
+        self.grasp_offsets.pop(sid, None)

@@ -49,6 +49,10 @@ class LpgPlanner(EnginePlanner):
     engine = "lpg"
 
 
+class LpgQualityPlanner(EnginePlanner):
+    engine = "lpg-quality"
+
+
 class TamerPlanner(EnginePlanner):
     engine = "tamer"
 

@@ -19,6 +19,7 @@ import multiprocessing as mp
 import os
 import signal
 import time
+import types
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection, wait
 from typing import Any
@@ -31,6 +32,7 @@ log = get_logger("planning")
 # engine name → (python module, pip package). Only these are ever imported.
 ENGINE_PACKAGES: dict[str, tuple[str, str]] = {
     "lpg": ("up_lpg", "up-lpg"),
+    "lpg-quality": ("up_lpg", "up-lpg"),  # LPG's -quality mode: slower, much shorter plans (towers: ~2x)
     "tamer": ("up_tamer", "up-tamer"),
     "aries": ("up_aries", "up-aries"),
 }
@@ -97,9 +99,22 @@ def preload(engines: list[str]) -> None:
     env = get_environment()
     env.credits_stream = None
     for name in engines:
-        env.factory.engine(name)
-        if name == "lpg":
+        env.factory.engine(_factory_name(name))
+        if name.startswith("lpg"):
             _patch_lpg()
+
+
+def _factory_name(engine: str) -> str:
+    return "lpg" if engine == "lpg-quality" else engine
+
+
+def _quality_cmd(self: Any, domain_filename: str, problem_filename: str, plan_filename: str) -> list[str]:
+    """up-lpg always passes ``-n 1`` (first plan); ``-quality`` must replace it (given both, LPG writes no plan)."""
+    from up_lpg.lpg_planner import LPGEngine
+
+    cmd = list(LPGEngine._get_cmd(self, domain_filename, problem_filename, plan_filename))
+    i = cmd.index("-n")
+    return [*cmd[:i], "-quality", *cmd[i + 2:]]
 
 
 def _solve_in_child(conn: Connection, engine: str, problem: Any) -> None:
@@ -111,8 +126,10 @@ def _solve_in_child(conn: Connection, engine: str, problem: Any) -> None:
         problem.environment.credits_stream = None
         if engine == "aries":
             os.environ.setdefault("ARIES_ROLL", "false")  # avoids the action-rolling panic (dependencies.md §1.6)
-        params = {"-seed": str(LPG_SEED)} if engine == "lpg" else None
-        with problem.environment.factory.OneshotPlanner(name=engine, params=params) as planner:
+        params = {"-seed": str(LPG_SEED)} if engine.startswith("lpg") else None
+        with problem.environment.factory.OneshotPlanner(name=_factory_name(engine), params=params) as planner:
+            if engine == "lpg-quality":
+                planner._get_cmd = types.MethodType(_quality_cmd, planner)
             planner.skip_checks = True  # LPG "does not support" bounded types yet solves them
             result = planner.solve(problem)
         status = result.status

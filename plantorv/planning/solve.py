@@ -20,7 +20,7 @@ from plantorv.planning.task import Task, build_task
 
 log = get_logger("planning")
 
-PLANNERS = ("auto", "lpg", "tamer", "aries")
+PLANNERS = ("auto", "lpg", "lpg-quality", "tamer", "aries")
 DEFAULT_TIMEOUT_S = 60.0
 # auto: on tiny single-arm problems Tamer (~0.05 s) beats LPG's fixed ~0.15 s, so both race at once;
 # otherwise LPG runs alone on both cores and Tamer joins only if LPG has not answered after this long.

@@ -6,12 +6,11 @@ import math
 
 import cv2
 import numpy as np
-import pytest
 
 from plantorv.knowledge.state import Atom, ObjectSymbol, SymbolicState
 from plantorv.model.mask import RLEMask
 from plantorv.model.rig import RGBDRig
-from plantorv.model.scene import ImageSize, Provenance, Scene, SceneObject
+from plantorv.model.scene import ImageSize, ObjectAttributes, Provenance, Scene, SceneObject
 from plantorv.planning.plan import MotionStep, Ordering, Plan, PlanAction
 from plantorv.sim.objects import PALETTE, SimObject
 from plantorv.sim.rig import default_rig
@@ -38,8 +37,11 @@ def small_rig() -> RGBDRig:
     return default_rig(scale=0.25)
 
 
-def scene_from_world(world: World, rig: RGBDRig | None = None, source: str = "") -> Scene:
-    """What a perfect perception would write: grasp pixels + depths, masks, base positions, sizes."""
+def scene_from_world(world: World, rig: RGBDRig | None = None, source: str = "", footprint: bool = False,
+                     mask_grow_px: int = 0) -> Scene:
+    """What a perfect perception would write: grasp pixels + depths, top-face masks, base positions,
+    axis-aligned sizes (as perception reports them) and, with ``footprint``, the footprint sides.
+    ``mask_grow_px`` dilates the masks the way visible side faces widen a real silhouette."""
     rig = rig or small_rig()
     assert rig.T_base_camera is not None
     cam = rig.color
@@ -54,12 +56,15 @@ def scene_from_world(world: World, rig: RGBDRig | None = None, source: str = "")
         poly = cam.project(t_cam_base.apply(np.c_[corners, np.full(4, top_z)]))
         mask = np.zeros((cam.height, cam.width), np.uint8)
         cv2.fillPoly(mask, [np.round(poly).astype(np.int32)], 1)
+        if mask_grow_px:
+            mask = np.asarray(cv2.dilate(mask, np.ones((2 * mask_grow_px + 1,) * 2, np.uint8)), dtype=np.uint8)
         x, y, w_, h_ = cv2.boundingRect(np.round(poly).astype(np.int32))
         objs.append(SceneObject(
-            id=o.id, tag=o.name, bbox=(x, y, w_, h_), centroid_px=(float(uv[0]), float(uv[1])),
+            id=o.id, tag=o.name, attributes=ObjectAttributes(color=o.color, shape=o.kind), bbox=(x, y, w_, h_), centroid_px=(float(uv[0]), float(uv[1])),
             depth_mm=float(p_cam[2] * 1000), depth_method="ground-truth", grasp_px=(float(uv[0]), float(uv[1])),
             grasp_depth_mm=float(p_cam[2] * 1000), position_base_m=(o.x, o.y, o.z + o.height / 2),
-            size_m=o.size_m, mask=RLEMask.encode(mask),
+            size_m=tuple(float(v) for v in np.r_[o.aabb()[1][:2] - o.aabb()[0][:2], o.height]),  # type: ignore[arg-type]
+            footprint_m=(max(o.size_m[:2]), min(o.size_m[:2])) if footprint else None, mask=RLEMask.encode(mask),
         ))
     return Scene(image_size=ImageSize(width=cam.width, height=cam.height), rig=rig, objects=tuple(objs),
                  provenance=Provenance(source=source))

@@ -159,14 +159,12 @@ def test_a_two_arm_plan_needs_a_robot_per_arm() -> None:
 
 
 def test_fingers_landing_on_an_object_cause_a_protective_stop() -> None:
-    from execfixtures import tray
-
     from plantorv.sim.objects import PALETTE, SimObject
     from plantorv.sim.world import World
 
     w = World(name="bar")
     w.add(SimObject(id="bar", name="red bar", kind="box", color="red", rgb=PALETTE["red"], size_m=(0.12, 0.03, 0.03), x=0.3, y=0.0))
-    w.add(tray("t_red", "red", 0.30, 0.20))
+    w.add(SimObject(id="t_red", name="red tray", kind="tray", color="red", rgb=PALETTE["red"], size_m=(0.16, 0.12, 0.04), x=0.30, y=0.20))
     scene = scene_from_world(w)
     w.move("bar", 0.3, 0.0, yaw=1.5708)  # turned after the photo: the open fingers now come down on it
     plan = Plan(domain="d", actions=(move_to_tray(0, "bar", "t_red", 0.0),),

@@ -181,3 +181,11 @@ def test_planning_two_arms_end_with_empty_grippers(planner: str) -> None:
             picks = [s.object for a in mine for s in a.steps if s.kind == "pick"]
             places = [s.object for a in mine for s in a.steps if s.kind == "place"]
             assert sorted(picks) == sorted(places)
+
+
+def test_planning_lpg_quality_mode_gives_a_shorter_tower() -> None:
+    st, g = scenes.tower(9)
+    fast = plan_goal(st, g, planner="lpg", timeout_s=30)
+    good = plan_goal(st, g, planner="lpg-quality", timeout_s=30)
+    _check(good, st, g)
+    assert good.engine == "lpg-quality" and len(good.actions) <= len(fast.actions)

@@ -15,6 +15,7 @@ from typing import Any
 
 from plantorv.cli.solve.runfolder import RunFolder
 from plantorv.cli.solve.sources import Capture, FrameSource
+from plantorv.cli.solve.verify import verify_by_class
 from plantorv.errors import ExecutionError, GoalError, PerceptionError, PlantorvError
 from plantorv.logs import get_logger
 from plantorv.model.scene import Scene
@@ -127,12 +128,13 @@ def _robots(plan: Any, opts: SolveOptions, world: Any) -> dict[str, Any]:
     return {plan_arms(plan)[0]: make_robot(opts.robot, limits=opts.limits)}
 
 
-def _verify_text(goal: Any, holds: dict[Any, bool], scene_source: str) -> str:
+def _verify_text(goal: Any, holds: dict[Any, bool], scene_source: str, notes: list[str] | None = None) -> str:
     return json.dumps({
         "instruction": goal.instruction,
         "checked_against": scene_source,
-        "all_hold": all(holds.values()),
+        "all_hold": bool(holds) and all(holds.values()) and not notes,
         "atoms": {str(a): ok for a, ok in holds.items()},
+        "notes": notes or [],
     }, indent=2) + "\n"
 
 
@@ -142,6 +144,8 @@ def run_solve(opts: SolveOptions, run: RunFolder, source: FrameSource, progress:
     from plantorv.knowledge.goals import parse_instruction, verify
 
     why = "initial"
+    first_goal: Any = None  # the task as understood from the first photo; verification checks it
+    first_state: Any = None
     cap: Capture | None = None
     scene: Scene | None = None
     replans = 0
@@ -167,12 +171,18 @@ def run_solve(opts: SolveOptions, run: RunFolder, source: FrameSource, progress:
         with run.step("goal"):
             goal = parse_instruction(opts.instruction, kb.state, parser=opts.parser, options=opts.parser_options)
             run.write_text("goal.lp", _goal_text(goal))
+        if first_goal is None:
+            first_goal, first_state = goal, kb.state
         progress("goal", " ".join(str(a) for a in goal.atoms), True)
-        holds = verify(goal, kb.state)
-        if all(holds.values()):
-            run.write_text("verify.json", _verify_text(goal, holds, scene.provenance.source))
+        now: dict[str, bool] = {str(a): v for a, v in verify(goal, kb.state).items()}
+        lost: list[str] = []
+        if goal is not first_goal:
+            by_class, lost = verify_by_class(first_goal.atoms, first_state, kb.state)
+            now.update(by_class)
+        if all(now.values()) and not lost:
+            run.write_text("verify.json", _verify_text(goal, now, scene.provenance.source))
             run.end_attempt("verified", actions=0)
-            return SolveResult("verified", run.attempt, {str(a): v for a, v in holds.items()}, None, replans)
+            return SolveResult("verified", run.attempt, now, None, replans)
         # -- PDDL + plan ------------------------------------------------------------------------------
         from plantorv.planning.solve import plan_goal, prepare, write_pddl
 
@@ -221,28 +231,35 @@ def run_solve(opts: SolveOptions, run: RunFolder, source: FrameSource, progress:
         progress("execute", report.summary().splitlines()[0], report.success)
         # -- verify: look again -----------------------------------------------------------------------
         with run.step("verify") as st:
-            cap = source.capture(run, "world_after.json")
+            # A robot other than the simulated one does not move the simulated world: re-rendering it
+            # would show the old state, so such a run cannot be verified by looking again.
+            acts_on_source = source.world is None or opts.robot == "sim"
+            cap = source.capture(run, "world_after.json") if acts_on_source else None
             if cap is None:
                 scene = None
                 st.status, st.detail = "skipped", "no frame after execution"
             else:
                 scene = perceive_capture(cap, opts)
                 after = build_kb(scene)
+                # The task's goal, checked by object class and count against the new scene (symbols are
+                # not stable across perceptions), and the goal re-grounded in the new scene.
+                holds_by_class, lost = verify_by_class(first_goal.atoms, first_state, after.state)
+                holds: dict[str, bool] = dict(holds_by_class)
                 try:
                     goal_after = parse_instruction(opts.instruction, after.state, parser=opts.parser,
                                                    options=opts.parser_options)
-                    holds = verify(goal_after, after.state)
+                    holds.update({f"{a} (re-grounded)": v for a, v in verify(goal_after, after.state).items()})
                 except GoalError as exc:
-                    holds = {}
-                    st.detail = f"goal could not be re-grounded: {exc.one_line()}"
-                run.write_text("verify.json", _verify_text(goal, holds, scene.provenance.source))
+                    lost.append(f"goal could not be re-grounded: {exc.one_line()}")
+                st.detail = "; ".join(lost)
+                run.write_text("verify.json", _verify_text(first_goal, holds, scene.provenance.source, lost))
         if cap is None:
             run.end_attempt("unverified" if report.success else "failed", actions=len(plan.actions), reason=report.reason)
             if not report.success:
                 return SolveResult("failed", run.attempt, {}, report.reason, replans)
             return SolveResult("unverified", run.attempt, {}, "no frame after execution to verify with", replans)
         verified = {str(a): v for a, v in holds.items()}
-        unmet = [a for a, v in verified.items() if not v]
+        unmet = [a for a, v in verified.items() if not v] + lost
         if report.success and holds and not unmet:
             run.end_attempt("verified", actions=len(plan.actions))
             progress("verify", f"all {len(verified)} goal atoms hold", True)

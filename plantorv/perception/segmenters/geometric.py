@@ -46,7 +46,7 @@ class GeometricConfig:
     chroma_edge: float = 0.035  # chromaticity change per pixel (Sobel, normalised)
     intensity_edge: float = 0.55  # |Δ log intensity| per pixel: only very strong steps (white/black)
     min_area_frac: float = 4e-5  # final masks smaller than this fraction of the image are noise
-    fragment_frac: float = 3e-4  # pieces smaller than this (a 1080p block is ~1e-3) rejoin a neighbour
+    fragment_frac: float = 1.5e-4  # pieces smaller than this (a 1080p block is ~1e-3) rejoin a neighbour
     # Chromaticity distance below which two pieces count as the same colour (depth-continuous touching
     # pieces merge; pieces around one floor form one tray): above the change a specular highlight makes
     # between a lit top and a side face (~0.07), below the closest palette pair (orange/brown ~0.11).
@@ -102,7 +102,10 @@ class GeometricSegmenter:
         keep = np.zeros(n, dtype=bool)
         keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= fragment
         labels = np.where(keep[labels], labels, 0).astype(np.int32)
-        labels = _assign_nearest(labels, cand)  # cut pixels and dropped fragments rejoin a neighbour
+        # Cut pixels and dropped fragments rejoin a neighbour; pixels without depth only one of their colour
+        # (the black lower block of a stack must not be swallowed by the block on top of it).
+        labels = _assign_nearest(labels, cand & valid)
+        labels = _join_same_color(labels, _assign_nearest(labels, cand), chroma, cfg)
         labels = _label_orphans(labels, cand, valid & (h > cfg.min_height_m), fragment)
         labels = _merge_continuous(labels, depth, chroma, cfg, fx)
 
@@ -207,16 +210,16 @@ def _merge_continuous(labels: np.ndarray, depth: np.ndarray, feat: np.ndarray, c
         lo, hi = np.minimum(a[sel], b[sel]).astype(np.int64), np.maximum(a[sel], b[sel]).astype(np.int64)
         dz = np.abs(za[sel] - zb[sel])
         known = np.isfinite(dz)  # pairs without depth on one side say nothing either way
-        thr = cfg.depth_jump_m + cfg.depth_jump_px / fx * za[sel][known]
-        keys.append((lo * (int(labels.max()) + 1) + hi)[known])
-        cont.append(dz[known] < thr)
+        thr = cfg.depth_jump_m + cfg.depth_jump_px / fx * np.nan_to_num(za[sel], nan=0.0)
+        keys.append(lo * (int(labels.max()) + 1) + hi)
+        cont.append(np.where(known, (dz < thr).astype(np.int8), np.int8(-1)))
     if not keys:
         return labels
     k = np.concatenate(keys)
     c = np.concatenate(cont)
     uniq, inv = np.unique(k, return_inverse=True)
-    total = np.bincount(inv)
-    good = np.bincount(inv, weights=c.astype(float))
+    total = np.bincount(inv, weights=(c >= 0).astype(float))
+    good = np.bincount(inv, weights=(c == 1).astype(float))
     base = int(labels.max()) + 1
     parent = np.arange(base)
 
@@ -236,6 +239,8 @@ def _merge_continuous(labels: np.ndarray, depth: np.ndarray, feat: np.ndarray, c
         return color[i]
 
     for key, n_all, n_good in zip(uniq, total, good, strict=True):
+        # A boundary without depth on it says nothing: same-colour objects touching across a depth jump
+        # lose exactly those pixels to the sensor's flying-pixel filter, so it never merges.
         if n_all < 3 or n_good < 0.5 * n_all:
             continue
         i, j = int(key // base), int(key % base)
@@ -245,6 +250,26 @@ def _merge_continuous(labels: np.ndarray, depth: np.ndarray, feat: np.ndarray, c
                 parent[max(ri, rj)] = min(ri, rj)
     roots = np.array([find(i) for i in range(base)])
     return roots[labels].astype(np.int32)
+
+
+def _join_same_color(labels: np.ndarray, proposed: np.ndarray, feat: np.ndarray, cfg: GeometricConfig
+                     ) -> np.ndarray:
+    """Accept the labels ``proposed`` for unlabelled pixels only where the pixel has the label's colour."""
+    new = (proposed > 0) & (labels == 0)
+    if not new.any():
+        return labels
+    ids = np.unique(proposed[new])
+    ref = np.zeros((int(proposed.max()) + 1, 3), np.float32)
+    slices = ndimage.find_objects(labels, max_label=int(proposed.max()))
+    for k in ids:
+        sl = slices[k - 1]
+        if sl is not None:
+            ref[k] = np.median(feat[sl][labels[sl] == k], axis=0)
+    ok = new.copy()
+    ok[new] = _chroma_distance(feat[new], ref[proposed[new]]) < cfg.same_color_chroma
+    out = labels.copy()
+    out[ok] = proposed[ok]
+    return out
 
 
 def _depth_field_of_view(valid: np.ndarray) -> np.ndarray:
@@ -297,6 +322,20 @@ class _LabelStats:
         return self._cache[k]
 
 
+def _inside_hull(labels: np.ndarray, k: int, owner: int, fraction: float = 0.9) -> bool:
+    """Does piece ``k`` lie inside the convex hull of ``owner`` (an object standing in a tray of the same
+    colour, rather than another piece of its rim)?"""
+    ys, xs = np.nonzero(labels == owner)
+    ky, kx = np.nonzero(labels == k)
+    if xs.size < 3 or kx.size == 0:
+        return False
+    hull = cv2.convexHull(np.stack([xs, ys], axis=1).astype(np.int32))
+    x0, y0 = int(min(xs.min(), kx.min())), int(min(ys.min(), ky.min()))
+    canvas = np.zeros((int(max(ys.max(), ky.max())) - y0 + 1, int(max(xs.max(), kx.max())) - x0 + 1), np.uint8)
+    cv2.fillConvexPoly(canvas, hull - np.array([x0, y0], np.int32), 1)
+    return float(canvas[ky - y0, kx - x0].mean()) >= fraction
+
+
 def _enclosed_regions(labels: np.ndarray, h: np.ndarray, lab: np.ndarray, cfg: GeometricConfig,
                       kinds: dict[int, str]) -> np.ndarray:
     """Find tray floors and fill small holes: regions of unlabelled pixels enclosed by labelled ones."""
@@ -343,7 +382,8 @@ def _enclosed_regions(labels: np.ndarray, h: np.ndarray, lab: np.ndarray, cfg: G
             k = int(kk)
             if k != owner and counts[k] > 0.03 * around.size:
                 k_area, k_top, k_lab = st.get(merged.get(k, k))
-                if float(_chroma_distance(k_lab, o_lab)) < cfg.same_color_chroma and k_top >= cfg.tray_min_top_m:
+                if (float(_chroma_distance(k_lab, o_lab)) < cfg.same_color_chroma and k_top >= cfg.tray_min_top_m
+                        and not _inside_hull(out, k, owner)):
                     group.append(k)
         contact = sum(int(counts[k]) for k in group) / around.size
         g_area = sum(st.get(merged.get(k, k))[0] for k in group)

@@ -1,0 +1,5 @@
+"""``python -m plantorv.cli`` = the ``plantorv`` command."""
+
+from plantorv.cli.app import main
+
+main()

@@ -1,0 +1,210 @@
+"""Choosing a grasp yaw and a place spot that leave room for the object and the open 2F-85 fingers.
+
+Both searches are deterministic (fixed candidate order, first clear one wins) and raise
+:class:`ExecutionError` naming what is in the way when nothing is clear, so an action fails before
+the arm moves. Candidates: a grasp tries the object's own yaw, then (for a near-square footprint)
+the other pair of faces; a place tries the yaw squared with its support, then a quarter turn, over
+spots ordered per target kind (tray: filled from one end of its long axis, so a second object still
+fits beside the first; region: outwards from the centre; table: nearest to where the object was).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from plantorv.errors import ExecutionError
+from plantorv.execution.clearance import (
+    FINGER_CLEARANCE_M,
+    OBJECT_CLEARANCE_M,
+    Obstacle,
+    finger_footprints,
+    first_hit,
+    obstacles,
+    pose_footprint,
+)
+from plantorv.execution.robot import GRIPPER_MAX_WIDTH_M
+from plantorv.execution.targets import GRIP_CLEARANCE_M, TRAY_WALL_M, Belief, ObjectPose, wrap_yaw, yaw_period
+
+SPOT_STEP_M = 0.004  # candidate spacing
+REGION_EDGE_MARGIN_M = 0.01  # keep the centre this far inside a region's disc (re-perception error)
+MIN_GRIP_MARGIN_M = 0.005  # the stroke must exceed the object by this much
+LOOKAHEAD_M = 0.15  # obstacles farther than this beyond a search area are ignored
+
+
+@dataclass(frozen=True, slots=True)
+class Grasp:
+    yaw: float  # tool yaw
+    opening_m: float
+    across_m: float  # object extent between the fingers
+
+
+@dataclass(frozen=True, slots=True)
+class Spot:
+    x: float
+    y: float
+    tool_yaw: float
+    object_yaw: float
+    opening_m: float
+
+
+def openings(across_m: float) -> list[float]:
+    """Openings to try, widest first; none when the object does not fit the stroke."""
+    if across_m > GRIPPER_MAX_WIDTH_M - MIN_GRIP_MARGIN_M:
+        return []
+    wide = min(across_m + GRIP_CLEARANCE_M, GRIPPER_MAX_WIDTH_M)
+    narrow = min(across_m + GRIP_CLEARANCE_M / 2.0, GRIPPER_MAX_WIDTH_M)
+    return [wide] if narrow >= wide - 1e-6 else [wide, narrow]
+
+
+def _names(hits: list[Obstacle]) -> str:
+    seen: dict[str, None] = {}
+    for h in hits:
+        seen.setdefault(h.describe(), None)
+    return ", ".join(seen)
+
+
+def choose_grasp(belief: Belief, symbol: str, tip_z: float) -> Grasp:
+    """The first yaw (and opening) whose fingers clear every neighbour and tray wall at ``tip_z``."""
+    me = belief.pose_of(symbol)
+    yaws = [(me.yaw_rad, me.width_m)]
+    if yaw_period(me.length_m, me.width_m) < math.pi:  # near-square: the other two faces too
+        yaws.append((wrap_yaw(me.yaw_rad + math.pi / 2, math.pi), me.length_m))
+    obs = obstacles(belief.poses.values(), {me.scene_id}, me.xy, GRIPPER_MAX_WIDTH_M)
+    hits: list[Obstacle] = []
+    for yaw, across in yaws:
+        for opening in openings(across):
+            hit = first_hit(finger_footprints(*me.xy, yaw, across / 2.0, opening / 2.0), obs, tip_z, FINGER_CLEARANCE_M)
+            if hit is None:
+                return Grasp(yaw, opening, across)
+            hits.append(hit)
+    if not hits:
+        raise ExecutionError(
+            f"object {me.scene_id!r} is {me.width_m * 1000:.0f} mm across; the 2F-85 opens to {GRIPPER_MAX_WIDTH_M * 1000:.0f} mm"
+        )
+    raise ExecutionError(
+        f"no clear grasp for {symbol!r}: the open fingers would touch {_names(hits)} at every gripper yaw; "
+        "move the neighbour first or re-plan"
+    )
+
+
+class _Search:
+    """One place search: the held object, its support height, and what is around."""
+
+    def __init__(self, belief: Belief, symbol: str, bottom_z: float, grasp_depth_m: float, center: tuple[float, float], extent_m: float) -> None:
+        self.me = belief.pose_of(symbol)
+        self.offset = belief.grasp_offsets.get(self.me.scene_id, 0.0)
+        quarter = round(self.offset / (math.pi / 2)) % 2 == 1
+        self.across = self.me.length_m if quarter else self.me.width_m
+        self.bottom_z = bottom_z
+        self.tip_z = bottom_z + self.me.height_m - grasp_depth_m
+        self.obs = obstacles(belief.poses.values(), {self.me.scene_id}, center, extent_m + LOOKAHEAD_M)
+        self.hits: list[Obstacle] = []
+
+    def try_spot(self, x: float, y: float, base_yaw: float) -> Spot | None:
+        for tool_yaw in (base_yaw, base_yaw + math.pi / 2):
+            obj_yaw = tool_yaw - self.offset
+            body = pose_footprint(self.me, x, y, obj_yaw)
+            hit = first_hit([body], self.obs, self.bottom_z + 1e-3, OBJECT_CLEARANCE_M)
+            if hit is not None:
+                self.hits.append(hit)
+                continue  # a quarter turn changes only a non-square body's outline; try it anyway
+            for opening in openings(self.across) or [GRIPPER_MAX_WIDTH_M]:
+                fingers = finger_footprints(x, y, tool_yaw, self.across / 2.0, opening / 2.0)
+                hit = first_hit(fingers, self.obs, self.tip_z, FINGER_CLEARANCE_M)
+                if hit is None:
+                    return Spot(x, y, tool_yaw, obj_yaw, opening)
+                self.hits.append(hit)
+        return None
+
+    def first(self, spots: Iterator[tuple[float, float]], base_yaw: float) -> Spot | None:
+        for x, y in spots:
+            spot = self.try_spot(x, y, base_yaw)
+            if spot is not None:
+                return spot
+        return None
+
+
+def _squared(tool_yaw: float, base: float) -> float:
+    """``base`` plus the quarter turns nearest to ``tool_yaw``."""
+    return base + round((tool_yaw - base) / (math.pi / 2)) * (math.pi / 2)
+
+
+def tray_spot(belief: Belief, symbol: str, tray_symbol: str, bottom_z: float, grasp_depth_m: float, tool_yaw: float) -> Spot:
+    tray = belief.pose_of(tray_symbol)
+    search = _Search(belief, symbol, bottom_z, grasp_depth_m, tray.xy, tray.length_m / 2.0)
+    ax = np.array([math.cos(tray.yaw_rad), math.sin(tray.yaw_rad)])
+    ay = np.array([-ax[1], ax[0]])
+    half = min(search.me.width_m, search.me.length_m) / 2.0 + OBJECT_CLEARANCE_M
+    hu = max(tray.length_m / 2.0 - TRAY_WALL_M - half, 0.0)
+    hv = max(tray.width_m / 2.0 - TRAY_WALL_M - half, 0.0)
+    us = np.linspace(-hu, hu, max(2, int(2 * hu / SPOT_STEP_M) + 1)) if hu > 0 else np.zeros(1)
+    vs = sorted(np.linspace(-hv, hv, max(2, int(2 * hv / SPOT_STEP_M) + 1)) if hv > 0 else np.zeros(1), key=abs)
+
+    def spots() -> Iterator[tuple[float, float]]:
+        for u in us:
+            for v in vs:
+                p = np.array(tray.xy) + u * ax + v * ay
+                yield float(p[0]), float(p[1])
+
+    spot = search.first(spots(), _squared(tool_yaw, tray.yaw_rad))
+    if spot is None:
+        t = pose_footprint(tray)
+        inside = [sid for sid, p in belief.poses.items() if sid not in (tray.scene_id, search.me.scene_id) and t.contains_point(*p.xy)]
+        what = f"occupied by {', '.join(inside)}" if inside else f"empty, but {symbol} and the open fingers do not fit in it"
+        raise ExecutionError(f"tray {tray_symbol} has no free spot for {symbol} ({what})")
+    return spot
+
+
+def region_spot(belief: Belief, symbol: str, region: str, bottom_z: float, grasp_depth_m: float, tool_yaw: float) -> Spot:
+    (cx, cy), radius = belief.region(region)
+    reach = max(radius - min(REGION_EDGE_MARGIN_M, radius / 2.0), 0.0)
+    search = _Search(belief, symbol, bottom_z, grasp_depth_m, (cx, cy), reach)
+
+    def spots() -> Iterator[tuple[float, float]]:
+        yield cx, cy
+        for k in range(1, int(reach / SPOT_STEP_M) + 1):
+            r = k * SPOT_STEP_M
+            n = max(8, math.ceil(2 * math.pi * r / SPOT_STEP_M))
+            for i in range(n):
+                a = 2 * math.pi * i / n
+                yield cx + r * math.cos(a), cy + r * math.sin(a)
+
+    spot = search.first(spots(), tool_yaw)
+    if spot is None:
+        raise ExecutionError(
+            f"region {region!r} has no free spot for {symbol!r} within {radius * 1000:.0f} mm of its centre "
+            f"({cx:.3f}, {cy:.3f}): {_names(search.hits) or 'the object does not fit'} in the way"
+        )
+    return spot
+
+
+def table_spot(belief: Belief, symbol: str, reach: tuple[float, float], bottom_z: float, grasp_depth_m: float, tool_yaw: float) -> Spot:
+    """A table spot within the reach band, nearest to where the object was."""
+    me = belief.pose_of(symbol)
+    r_me = max(me.length_m, me.width_m) / 2.0
+    cands: list[tuple[float, float, float]] = []
+    for r in np.arange(reach[0] + r_me, reach[1] - r_me + 1e-9, 0.01):
+        for a in np.linspace(-math.pi / 2, math.pi / 2, max(9, int(math.pi * r / 0.01))):
+            x, y = float(r * math.cos(a)), float(r * math.sin(a))
+            cands.append((math.hypot(x - me.xy[0], y - me.xy[1]), x, y))
+    cands.sort()
+    search = _Search(belief, symbol, bottom_z, grasp_depth_m, (0.0, 0.0), reach[1])
+    spot = search.first(((x, y) for _, x, y in cands), tool_yaw)
+    if spot is None:
+        raise ExecutionError(f"no free table spot within reach to put {symbol!r} down")
+    return spot
+
+
+def block_spot(belief: Belief, symbol: str, lower_symbol: str, bottom_z: float, grasp_depth_m: float, tool_yaw: float) -> Spot:
+    lower: ObjectPose = belief.pose_of(lower_symbol)
+    search = _Search(belief, symbol, bottom_z, grasp_depth_m, lower.xy, 0.0)
+    spot = search.try_spot(*lower.xy, _squared(tool_yaw, lower.yaw_rad))
+    if spot is None:
+        raise ExecutionError(
+            f"cannot place {symbol!r} on top of {lower_symbol}: {_names(search.hits)} would be touched by it or the opening fingers"
+        )
+    return spot

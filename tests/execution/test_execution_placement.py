@@ -1,0 +1,159 @@
+"""Free place spots (regions, trays, table) and grasp yaws with 2F-85 finger clearance, on the sim."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from execfixtures import block, move_to_tray, scene_from_world, symbolic, tray
+
+from plantorv.errors import ExecutionError
+from plantorv.execution.poses import TcpPose
+from plantorv.execution.primitives import MotionConfig, build
+from plantorv.execution.runner import dry_run, execute_plan
+from plantorv.execution.sim_robot import SimRobot
+from plantorv.execution.targets import Belief, object_pose
+from plantorv.knowledge.state import Atom, Region, SymbolicState
+from plantorv.model.scene import SceneObject
+from plantorv.planning.plan import MotionStep, Plan, PlanAction
+from plantorv.sim.objects import PALETTE, SimObject
+from plantorv.sim.scenes import load_world
+from plantorv.sim.world import World
+
+
+def _move(index: int, obj: str, target: str, kind: str, start: float = 0.0) -> PlanAction:
+    return PlanAction(index=index, name=f"put_{kind}", parameters=(obj, target), start=start, duration=5.0,
+                      steps=(MotionStep(kind="pick", object=obj), MotionStep(kind="place", object=obj, target=target, target_kind=kind)))  # type: ignore[arg-type]
+
+
+def _no_motion(robot: SimRobot) -> bool:
+    return not any(c.startswith("moveL") for c in robot.commands)
+
+
+def _tower_plan(w: World, radius: float, center: tuple[float, float] = (0.32, 0.0)) -> Plan:
+    region = Region(symbol="between", refs=("red_tray", "blue_tray"), center_m=(*center, 0.0), radius_m=radius)
+    state = symbolic(w).model_copy(update={"regions": (region,)})
+    return Plan(domain="tower", actions=(_move(0, "orange_block", "between", "region"),), state=state)
+
+
+def test_region_place_avoids_the_block_already_at_its_centre() -> None:
+    w = load_world("sim:demo:tower")  # the red block stands at the centre of the gap between the trays
+    robot = SimRobot(w)
+    report = execute_plan(_tower_plan(w, 0.1), scene_from_world(w), robot, speed=0.25)
+    assert report.success, report.summary()
+    o, r = w.get("orange_block"), w.get("red_block")
+    assert o.support == "table" and math.hypot(o.x - 0.32, o.y) <= 0.1
+    assert not o.footprint().overlaps(r.footprint(), clearance=0.003)
+    assert w.problems() == []
+
+
+def test_region_without_room_fails_before_any_motion() -> None:
+    w = load_world("sim:demo:tower")
+    robot = SimRobot(w)
+    report = execute_plan(_tower_plan(w, 0.015, center=(0.33, 0.0)), scene_from_world(w), robot, speed=0.25)
+    assert not report.success
+    assert "region 'between' has no free spot for 'orange_block'" in (report.reason or "")
+    assert "red_block" in (report.reason or "")
+    assert _no_motion(robot) and w.get("orange_block").support == "red_tray"
+
+
+def test_region_place_target_is_deterministic_and_inside_the_region() -> None:
+    w = load_world("sim:demo:tower")
+    plan = _tower_plan(w, 0.1)
+    a = dry_run(plan, scene_from_world(w))[0][1][1].place
+    b = dry_run(plan, scene_from_world(w))[0][1][1].place
+    assert a is not None and a == b and math.hypot(a.x - 0.32, a.y) <= 0.1
+
+
+def test_tray_with_a_block_at_its_centre_gets_a_free_spot_and_both_stay_graspable() -> None:
+    w = load_world("sim:demo:trays")  # blue_block_2 sits at the centre of the red tray
+    plan = Plan(domain="trays", state=symbolic(w), actions=(
+        move_to_tray(0, "red_block", "red_tray", 0.0),
+        _move(1, "blue_block_2", "blue_tray", "tray", 5.0),
+    ))
+    robot = SimRobot(w)
+    # Silhouettes wider than the blocks (as a camera sees their sides): the sizes must still fit two.
+    report = execute_plan(plan, scene_from_world(w, mask_grow_px=2), robot, speed=0.25)
+    assert report.success, report.summary()
+    assert w.get("red_block").support == "red_tray" and w.get("blue_block_2").support == "blue_tray"
+    assert w.problems() == []
+
+
+def test_full_tray_fails_before_any_motion_naming_what_is_in_it() -> None:
+    w = World(name="full")
+    w.add(SimObject(id="t", name="red tray", kind="tray", color="red", rgb=PALETTE["red"], size_m=(0.16, 0.12, 0.04), x=0.32, y=0.15))
+    for i, du in enumerate((-0.05, 0.0, 0.05)):
+        w.add(block(f"in{i}", "blue", 0.32 + du, 0.15))
+    w.add(block("b", "red", 0.25, -0.05))
+    robot = SimRobot(w)
+    plan = Plan(domain="d", state=symbolic(w), actions=(move_to_tray(0, "b", "t", 0.0),))
+    report = execute_plan(plan, scene_from_world(w), robot, speed=0.25)
+    assert not report.success
+    assert "tray t has no free spot for b (occupied by in0, in1, in2)" in (report.reason or "")
+    assert _no_motion(robot) and w.get("b").support == "table"
+
+
+def test_grasp_turns_the_fingers_away_from_close_neighbours() -> None:
+    w = World(name="neighbours")
+    w.add(block("a", "red", 0.30, 0.0))
+    w.add(block("n1", "blue", 0.30, 0.052))  # 12 mm gaps either side along y: fingers at yaw 0 hit them
+    w.add(block("n2", "blue", 0.30, -0.052))
+    w.add(tray("t", "red", 0.30, -0.20))
+    scene = scene_from_world(w)
+    pick = build(Belief.from_scene(scene, {}, SymbolicState()), MotionStep(kind="pick", object="a"),
+                 TcpPose.top_down(0.25, 0, 0.2), MotionConfig())
+    assert abs(abs(math.remainder(pick.yaw_rad, math.pi)) - math.pi / 2) < 0.1  # closes along x
+    robot = SimRobot(w)
+    report = execute_plan(Plan(domain="d", state=symbolic(w), actions=(move_to_tray(0, "a", "t", 0.0),)), scene, robot, speed=0.25)
+    assert report.success, report.summary()
+    assert w.get("a").support == "t" and w.problems() == []
+
+
+def test_grasp_with_no_clear_yaw_fails_before_motion_naming_the_obstacle() -> None:
+    w = World(name="boxed-in")
+    w.add(block("a", "red", 0.30, 0.0))
+    for i, (dx, dy) in enumerate(((0.052, 0), (-0.052, 0), (0, 0.052), (0, -0.052))):
+        w.add(block(f"n{i}", "blue", 0.30 + dx, dy))
+    w.add(tray("t", "red", 0.30, -0.20))
+    with pytest.raises(ExecutionError, match=r"no clear grasp for 'a'.*'n\d'"):
+        build(Belief.from_scene(scene_from_world(w), {}, SymbolicState()), MotionStep(kind="pick", object="a"),
+              TcpPose.top_down(0.25, 0, 0.2), MotionConfig())
+    robot = SimRobot(w)
+    report = execute_plan(Plan(domain="d", state=symbolic(w), actions=(move_to_tray(0, "a", "t", 0.0),)), scene_from_world(w), robot, speed=0.25)
+    assert not report.success and "no clear grasp for 'a'" in (report.reason or "") and _no_motion(robot)
+
+
+def test_footprint_sides_set_the_grip_width_and_none_falls_back() -> None:
+    # A 50×30 mm box turned 45°: its axis-aligned size overstates the width the fingers close around.
+    base = SceneObject(id="o", tag="box", bbox=(0, 0, 1, 1), centroid_px=(0, 0), position_base_m=(0.3, 0.0, 0.015),
+                       size_m=(0.057, 0.057, 0.03))
+    with_fp = object_pose(base.model_copy(update={"footprint_m": (0.05, 0.03)}), None, "box")
+    assert with_fp.width_m == pytest.approx(0.03) and with_fp.length_m == pytest.approx(0.05)
+    without = object_pose(base, None, "box")
+    assert without.width_m == pytest.approx(0.057)
+
+
+def test_turned_blocks_width_comes_from_the_axis_aligned_size_and_mask_yaw() -> None:
+    w = World()
+    w.add(block("b", "red", 0.3, 0.0, yaw=0.5, size=0.045))
+    pose = Belief.from_scene(scene_from_world(w), {}, SymbolicState()).pose_of("b")
+    assert pose.width_m == pytest.approx(0.045, abs=0.004) and pose.length_m == pytest.approx(0.045, abs=0.004)
+
+
+def test_place_on_a_block_checks_the_opening_fingers() -> None:
+    w = World(name="stack")
+    w.add(block("low", "red", 0.30, 0.0))
+    w.add(SimObject(id="wall", name="grey box", kind="box", color="grey", rgb=PALETTE["grey"], size_m=(0.03, 0.03, 0.12),
+                    x=0.30, y=0.052))
+    w.add(SimObject(id="wall2", name="grey box", kind="box", color="grey", rgb=PALETTE["grey"], size_m=(0.03, 0.03, 0.12),
+                    x=0.352, y=0.0))
+    w.add(block("up", "blue", 0.22, -0.10))
+    belief = Belief.from_scene(scene_from_world(w), {}, SymbolicState())
+    cfg = MotionConfig()
+    pick = build(belief, MotionStep(kind="pick", object="up"), TcpPose.top_down(0.25, 0, 0.2), cfg)
+    with pytest.raises(ExecutionError, match=r"cannot place 'up' on top of low.*'wall"):
+        build(belief, MotionStep(kind="place", object="up", target="low", target_kind="block"), pick.end_pose, cfg)
+    state = symbolic(w).model_copy(update={"atoms": (Atom(predicate="clear", args=("low",)),)})
+    robot = SimRobot(w)
+    report = execute_plan(Plan(domain="d", state=state, actions=(_move(0, "up", "low", "block"),)), scene_from_world(w), robot, speed=0.25)
+    assert not report.success and _no_motion(robot)

@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.plantorv-installed
 PYTEST_WORKERS ?= 2
 
-.PHONY: setup demo test lint bench clean
+.PHONY: setup demo test lint bench clean reliability
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -27,6 +27,11 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m bench
+
+# The full reliability suites (corpus also in fresh processes, 200 solve runs, 10,000 fuzzed targets);
+# one process (-n 0) so the figures table at the end covers every suite.
+reliability: $(STAMP)
+	PLANTORV_RELIABILITY=1 $(BIN)/python -m pytest -n 0 -p no:cacheprovider -q -rfEX tests/reliability
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache build *.egg-info

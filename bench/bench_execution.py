@@ -72,6 +72,34 @@ def _sim_run() -> tuple[float, int]:
     return t, ticks[0]
 
 
+def _place_search() -> tuple[float, float]:
+    """(region spot next to a block at the centre of the tower demo's gap, the same region full → error)."""
+    from plantorv.errors import ExecutionError
+    from plantorv.execution.placement import region_spot
+    from plantorv.execution.targets import Belief
+    from plantorv.knowledge.simscene import scene_from_world
+    from plantorv.knowledge.state import Region, SymbolicState
+    from plantorv.sim.scenes import load_world
+
+    world = load_world("sim:demo:tower")
+    scene = scene_from_world(world, "sim:demo:tower")
+
+    def belief(radius: float) -> Belief:
+        region = Region(symbol="gap", refs=("red_tray", "blue_tray"), center_m=(0.33, 0.0, 0.0), radius_m=radius)
+        return Belief.from_scene(scene, {}, SymbolicState(regions=(region,)))
+
+    ok, full = belief(0.1), belief(0.02)
+
+    def fail() -> None:
+        try:
+            region_spot(full, "orange_block", "gap", 0.004, 0.015, 0.0)
+        except ExecutionError:
+            return
+        raise AssertionError("expected no free spot")
+
+    return timeit(lambda: region_spot(ok, "orange_block", "gap", 0.004, 0.015, 0.0), repeat=3), timeit(fail, repeat=3)
+
+
 def run(quick: bool) -> list[Row]:
     rows = []
     for n in (10, 100) if quick else (10, 100, 1000):
@@ -82,4 +110,7 @@ def run(quick: bool) -> list[Row]:
     t, ticks = _sim_run()
     rows.append(Row("execution", f"sim: 4 pick-and-place actions ({ticks} ticks, IK per move)", t, "", None,
                     f"{t / ticks * 1e3:.3f} ms/tick wall"))
+    found, none = _place_search()
+    rows.append(Row("execution", "place search: free spot beside a block in a 10 cm region", found, "", None, "2F-85 finger clearance"))
+    rows.append(Row("execution", "place search: 2 cm region around a block (no spot)", none, "", None, "raises before motion"))
     return rows

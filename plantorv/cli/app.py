@@ -68,6 +68,18 @@ def _fail(message: str, code: int) -> int:
 
 def run(argv: Sequence[str] | None = None) -> int:
     """Run the CLI and return the exit code (for tests and :func:`main`)."""
+    # -vv sets PLANTORV_DEBUG for this run only: an in-process caller's next run must not inherit it.
+    debug = os.environ.get("PLANTORV_DEBUG")
+    try:
+        return _run(argv)
+    finally:
+        if debug is None:
+            os.environ.pop("PLANTORV_DEBUG", None)
+        else:
+            os.environ["PLANTORV_DEBUG"] = debug
+
+
+def _run(argv: Sequence[str] | None) -> int:
     app = build_app()
     try:
         app(args=list(argv) if argv is not None else None, prog_name="plantorv", standalone_mode=False)

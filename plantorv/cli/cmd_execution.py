@@ -56,10 +56,15 @@ def execute(
     from plantorv.errors import ExecutionError, InputError, SafetyError
     from plantorv.execution.arms import plan_arms
     from plantorv.execution.export import text_tree
-    from plantorv.execution.inputs import load_plan, make_robot, scene_path_for, world_for_scene
+    from plantorv.execution.inputs import (
+        load_plan,
+        load_plan_scene,
+        make_robot,
+        scene_path_for,
+        world_for_scene,
+    )
     from plantorv.execution.runner import check_reachable, dry_run, execute_plan
     from plantorv.io.atomic import write_text_atomic
-    from plantorv.io.scenefile import load_scene
 
     if not (speed > 0):
         raise InputError(f"--speed must be positive, got {speed}", field="--speed")
@@ -67,7 +72,7 @@ def execute(
     scene_path = scene_path_for(plan, plan_file, scene_file)
     if scene_path is None:
         raise InputError("the plan names no scene file; pass --scene scene.json", field="--scene")
-    scene = load_scene(scene_path)
+    scene = load_plan_scene(scene_path)
     is_real = robot.startswith("ur3")
     if dry or (is_real and not run):
         problems: list[str] = []

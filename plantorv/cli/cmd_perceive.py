@@ -30,6 +30,34 @@ def _check_depth(frame: Any, source: str) -> None:
         raise InputError("no valid depth in the depth image (all zero or NaN); check the depth file", source=source)
 
 
+def _backend_options(model_dir: Path | None, endpoint: str | None, model: str | None, api_key_env: str | None,
+                     timeout: float | None, concurrency: int | None, cache_dir: Path | None, option: list[str]) -> Any:
+    import math
+
+    from plantorv.perception.base import BackendOptions
+
+    extra: dict[str, str] = {}
+    for item in option:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise InputError(f"bad --option {item!r}; write KEY=VALUE, e.g. --option points_per_side=16",
+                             field="--option")
+        extra[key.strip()] = value.strip()
+    if timeout is not None and not (math.isfinite(timeout) and timeout > 0):
+        raise InputError(f"--timeout must be a positive number of seconds, got {timeout}", field="--timeout")
+    if concurrency is not None and concurrency < 1:
+        raise InputError(f"--concurrency must be at least 1, got {concurrency}", field="--concurrency")
+    if api_key_env is not None and not api_key_env.strip():
+        raise InputError("--api-key-env must name an environment variable", field="--api-key-env")
+    kw: dict[str, Any] = {}
+    if timeout is not None:
+        kw["timeout_s"] = float(timeout)
+    if concurrency is not None:
+        kw["concurrency"] = int(concurrency)
+    return BackendOptions(model_dir=model_dir, endpoint=endpoint, model=model, api_key_env=api_key_env,
+                          cache_dir=cache_dir, extra=extra, **kw)
+
+
 def _demo_frame(name: str) -> tuple[Any, list[str], str]:
     from plantorv.model.frame import RGBDFrame
     from plantorv.sim.render import render
@@ -58,13 +86,19 @@ def perceive(
     model_dir: Path = typer.Option(None, "--model-dir", help="Folder with ONNX model files."),
     endpoint: str = typer.Option(None, "--endpoint", help="Base URL of an HTTP backend (VLM, segmentation server)."),
     model: str = typer.Option(None, "--model", help="Model name at the endpoint."),
+    api_key_env: str = typer.Option(None, "--api-key-env", help="Environment variable holding the endpoint's API key."),
+    timeout: float = typer.Option(None, "--timeout", help="HTTP timeout per request in seconds (default 60)."),
+    concurrency: int = typer.Option(None, "--concurrency", help="Parallel HTTP requests (default 4)."),
+    cache_dir: Path = typer.Option(None, "--cache-dir", help="Folder caching backend answers between runs."),
+    option: list[str] = typer.Option(None, "--option", help="Backend option KEY=VALUE (repeatable)."),
     output: Path = typer.Option(Path("scene.json"), "-o", "--output", help="Scene file to write."),
     overlay: Path = typer.Option(None, "--overlay", help="Overlay PNG (default: <output>_overlay.png)."),
 ) -> None:
     from plantorv import registry
-    from plantorv.errors import PerceptionError
+    from plantorv.errors import EndpointError, PerceptionError
     from plantorv.perception.grounding import DEPTH_METHODS
 
+    opts = _backend_options(model_dir, endpoint, model, api_key_env, timeout, concurrency, cache_dir, option or [])
     names = {"segmenter": segmenter, "annotator": annotator, "depth": depth_source}
     chosen = {k: v if v is not None else registry.default_name(k) for k, v in names.items()}
     for kind, name in chosen.items():
@@ -105,15 +139,15 @@ def perceive(
 
     from plantorv.io.images import write_rgb
     from plantorv.io.scenefile import save_scene
-    from plantorv.perception.base import BackendOptions
     from plantorv.perception.overlay import draw_overlay
     from plantorv.perception.pipeline import perceive as run_pipeline
 
-    opts = BackendOptions(model_dir=model_dir, endpoint=endpoint, model=model)
     try:
         scene = run_pipeline(frame, segmenter=chosen["segmenter"], annotator=chosen["annotator"],
                              depth_source=chosen["depth"], depth_method=depth_method, labels=label_list,
                              options=opts, source=source)
+    except EndpointError:
+        raise  # names the endpoint and what it answered; the input files are not the problem
     except PerceptionError as exc:
         raise PerceptionError(f"{depth_name}: {exc}") from exc
     overlay_path = overlay if overlay is not None else output.with_name(f"{output.stem}_overlay.png")

@@ -9,6 +9,11 @@
 ;; without negative preconditions (which LPG does not accept).
 ;; Durations are static functions computed by plantorv from the metric positions (see
 ;; plantorv/planning/durations.py); every duration is in [2, 30].
+;; Room: put_in_tray needs (room ?t): the tray has a free spot for one more object and the fingers
+;; (measured by plantorv/knowledge/spots.py). pick_from_tray always frees a spot, so it adds (room ?t).
+;; Putting in does not delete (room ?t): that is optimistic (the tray is assumed to have room for the next
+;; object too); if it is in fact full, execution fails that place before the arm goes down and the closed
+;; loop re-plans from a fresh perception. Trays the knowledge layer did not measure start with room.
 (define (domain tabletop)
   (:requirements :strips :typing :durative-actions :numeric-fluents)
   (:types arm item tray region)
@@ -23,6 +28,7 @@
     (holding ?a - arm ?o - item)              ; the arm holds ?o
     (tray_free ?t - tray)                     ; no arm is working over the tray
     (region_free ?r - region)                 ; no arm is working over the region
+    (room ?t - tray)                          ; the tray has a free spot for one more object
     (graspable ?o - item)                     ; static: the gripper can hold ?o
     (reaches ?a - arm ?o - item)              ; static: ?a reaches the table spot of ?o's stack
     (reaches_tray ?a - arm ?t - tray)         ; static: ?a reaches the tray
@@ -59,7 +65,7 @@
                     (at start (tray_free ?t)) (at start (graspable ?o)) (at start (reaches_tray ?a ?t)))
     :effect (and (at start (not (free ?a))) (at start (not (in ?o ?t))) (at start (not (clear ?o)))
                  (at start (not (tray_free ?t)))
-                 (at end (tray_free ?t)) (at end (holding ?a ?o))))
+                 (at end (tray_free ?t)) (at end (room ?t)) (at end (holding ?a ?o))))
 
   (:durative-action unstack
     :parameters (?a - arm ?x - item ?y - item)
@@ -72,7 +78,8 @@
   (:durative-action put_in_tray
     :parameters (?a - arm ?o - item ?t - tray)
     :duration (= ?duration (tray_time ?o ?t))
-    :condition (and (at start (holding ?a ?o)) (at start (tray_free ?t)) (at start (reaches_tray ?a ?t)))
+    :condition (and (at start (holding ?a ?o)) (at start (tray_free ?t)) (at start (room ?t))
+                    (at start (reaches_tray ?a ?t)))
     :effect (and (at start (not (holding ?a ?o))) (at start (not (tray_free ?t)))
                  (at end (in ?o ?t)) (at end (clear ?o)) (at end (tray_free ?t)) (at end (free ?a))))
 

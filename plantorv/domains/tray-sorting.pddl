@@ -5,6 +5,12 @@
 ;; works over it, so two arms never reach into the same tray at the same time; moves of different arms over
 ;; different trays run in parallel. Durations are static functions computed by plantorv from the metric
 ;; positions (see plantorv/planning/durations.py): approach/retreat time + path length / speed, in [2, 30].
+;;
+;; Room: a move into a tray needs (room ?to): the tray has a free spot for one more object and the fingers
+;; (measured by plantorv/knowledge/spots.py). Taking an object out of a tray always frees a spot, so it adds
+;; (room ?from). Entering does not delete (room ?to): that is optimistic (a tray is assumed to have room for
+;; the next object too); if it is in fact full, execution fails that move before the arm goes down and the
+;; closed loop re-plans from a fresh perception. Trays the knowledge layer did not measure start with room.
 (define (domain tray-sorting)
   (:requirements :strips :typing :durative-actions :numeric-fluents)
   (:types arm item tray)
@@ -13,6 +19,7 @@
     (on_table ?o - item)                     ; ?o stands on the table
     (free ?a - arm)                          ; the arm is idle
     (tray_free ?t - tray)                    ; no arm is working over the tray
+    (room ?t - tray)                         ; the tray has a free spot for one more object
     (graspable ?o - item)                    ; static: the gripper can hold ?o
     (reaches_item ?a - arm ?o - item)        ; static: ?a reaches ?o where it stands on the table
     (reaches_tray ?a - arm ?t - tray))       ; static: ?a reaches tray ?t
@@ -26,6 +33,7 @@
     :condition (and (at start (free ?a))
                     (at start (on_table ?o))
                     (at start (tray_free ?t))
+                    (at start (room ?t))
                     (at start (graspable ?o))
                     (at start (reaches_item ?a ?o))
                     (at start (reaches_tray ?a ?t)))
@@ -43,6 +51,7 @@
                     (at start (in ?o ?from))
                     (at start (tray_free ?from))
                     (at start (tray_free ?to))
+                    (at start (room ?to))
                     (at start (graspable ?o))
                     (at start (reaches_tray ?a ?from))
                     (at start (reaches_tray ?a ?to)))
@@ -51,6 +60,7 @@
                  (at start (not (tray_free ?from)))
                  (at start (not (tray_free ?to)))
                  (at end (in ?o ?to))
+                 (at end (room ?from))
                  (at end (tray_free ?from))
                  (at end (tray_free ?to))
                  (at end (free ?a))))

@@ -95,7 +95,11 @@ def first_hit(shapes: Sequence[Footprint], obs: Sequence[Obstacle], above_z: flo
     for o in obs:
         if o.top_z <= above_z:
             continue
+        f = o.footprint
         for s in shapes:
-            if s.overlaps(o.footprint, clearance_m):
+            # Bounding circles first: most obstacles are nowhere near, and the exact test is costlier.
+            if math.hypot(s.cx - f.cx, s.cy - f.cy) > math.hypot(s.hx, s.hy) + math.hypot(f.hx, f.hy) + clearance_m:
+                continue
+            if s.overlaps(f, clearance_m):
                 return o
     return None

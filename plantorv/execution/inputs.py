@@ -38,13 +38,28 @@ def load_plan(path: str | Path) -> Plan:
         raise InputError(f"{err.get('msg')}", source=p, field=where or None) from exc
 
 
-def scene_path_for(plan: Plan, plan_path: Path, scene: Path | None) -> Path | None:
+def scene_path_for(plan: Plan, plan_path: Path, scene: Path | None) -> Path | str | None:
+    """The scene a plan was made for: ``--scene``, else the plan's ``scene_file`` (a path, relative to
+    the plan file when it does not exist as given, or a ``sim:...`` source)."""
     if scene is not None:
         return scene
+    if plan.scene_file and plan.scene_file.startswith("sim:"):
+        return plan.scene_file
     if plan.scene_file:
         candidate = Path(plan.scene_file)
         return candidate if candidate.is_absolute() or candidate.exists() else plan_path.parent / candidate
     return None
+
+
+def load_plan_scene(source: Path | str) -> Scene:
+    """Read the scene file, or build the ground-truth scene of a ``sim:...`` source."""
+    if isinstance(source, str) and source.startswith("sim:"):
+        from plantorv.knowledge.simscene import load_scene_or_sim
+
+        return load_scene_or_sim(source)
+    from plantorv.io.scenefile import load_scene
+
+    return load_scene(source)
 
 
 def make_robot(spec: str, *, world: Any = None, limits: SafetyLimits | None = None) -> Robot:

@@ -1,9 +1,11 @@
-"""Where things are, in the robot base frame: grasp points from the scene, place points, free spots.
+"""Where things are, in the robot base frame: grasp points, footprints and yaws from the scene.
 
 A grasp comes from the scene's grasp pixel and depth (top-surface centre), deprojected through the
-colour intrinsics and mapped by ``T_base_camera``; the yaw from the principal axis of the mask
-pixels deprojected onto that top surface. :class:`Belief` keeps the positions up to date while the
-plan runs, so a block placed on another is found where it was put, not where the photo saw it.
+colour intrinsics and mapped by ``T_base_camera``; the yaw from the mask pixels deprojected onto that
+top surface; the footprint sides from ``footprint_m``, else from the axis-aligned size turned back by
+that yaw. :class:`Belief` keeps poses up to date while the plan runs (a block placed on another is
+found where it was put, and a grasped object takes the width the gripper measured). Free spots and
+grasp yaws with finger clearance are chosen in :mod:`plantorv.execution.placement`.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ GRIP_CLEARANCE_M = 0.02  # opening beyond the object's width before closing
 TRAY_WALL_M = 0.005  # wall and floor thickness of the trays (the simulator's trays are built the same)
 ELONGATED_RATIO = 1.5  # major/minor extent above which the object is treated as a bar (yaw mod 180°)
 MAX_PCA_PIXELS = 4000
+MIN_MEASURED_WIDTH_M = 0.005  # a closed gripper reading below this is "closed on nothing", not a size
 log = get_logger("execution")
 
 
@@ -264,6 +267,29 @@ class Belief:
 
     def region_center(self, symbol: str) -> tuple[float, float]:
         return self.region(symbol)[0]
+
+    def measured_grip(self, symbol: str, width_m: float) -> bool:
+        """Take the width the closed gripper reports as the held object's size across the fingers.
+
+        The photo's estimate can be several millimetres off; the next place (and every later spot
+        next to this object) then uses the measured size. Implausible readings are ignored.
+        """
+        sid = self.scene_id(symbol)
+        p = self.poses.get(sid)
+        if p is None or sid not in self.grasp_offsets:
+            return False
+        quarter = round(self.grasp_offsets[sid] / (math.pi / 2)) % 2 == 1
+        estimate = p.length_m if quarter else p.width_m
+        if not (width_m > MIN_MEASURED_WIDTH_M and 0.6 * estimate <= width_m <= 1.4 * estimate):
+            return False
+        if yaw_period(p.length_m, p.width_m) < math.pi:
+            length = width = width_m  # near-square: the other pair of faces is the same
+        elif quarter:
+            length, width = width_m, p.width_m
+        else:
+            length, width = p.length_m, width_m
+        self.poses[sid] = replace(p, length_m=length, width_m=width)
+        return True
 
     def moved(self, symbol: str, x: float, y: float, bottom_z: float, yaw: float) -> None:
         sid = self.scene_id(symbol)

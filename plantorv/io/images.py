@@ -10,6 +10,18 @@ import numpy as np
 from plantorv.errors import InputError
 from plantorv.io.atomic import write_atomic
 
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def _truncated(data: np.ndarray) -> bool:
+    """A PNG without its IEND chunk or a JPEG without its EOI marker (trailing bytes allowed)."""
+    head, tail = data[:8].tobytes(), data[-4096:].tobytes()
+    if head == _PNG_SIGNATURE:
+        return b"IEND" not in tail
+    if head[:2] == b"\xff\xd8":
+        return b"\xff\xd9" not in tail
+    return False
+
 
 def _read(path: str | Path, flags: int, what: str) -> np.ndarray:
     p = Path(path)
@@ -18,6 +30,9 @@ def _read(path: str | Path, flags: int, what: str) -> np.ndarray:
     if not p.is_file():
         raise InputError(f"{what} path is not a file", source=path)
     data = np.fromfile(p, dtype=np.uint8)
+    if _truncated(data):
+        # Checked before decoding: libpng/libjpeg would print their own complaint on the process's stderr.
+        raise InputError(f"not a readable image (truncated: no end marker); give a valid {what} image", source=path)
     img = cv2.imdecode(data, flags) if data.size else None
     if img is None:
         raise InputError(f"not a readable image (truncated or not PNG/JPEG); give a valid {what} image", source=path)

@@ -48,6 +48,16 @@ def grasp_reason(kb: KnowledgeBase, symbol: str) -> str:
     return "not graspable: " + "; ".join(why) if why else "not graspable"
 
 
+def _room_line(kb: KnowledgeBase, tray: str) -> str:
+    fp = kb.room_footprint_m
+    size = f"a {round(fp[0] * 1000)}x{round(fp[1] * 1000)} mm object" if fp else "one more object"
+    if kb.rooms.get(tray):
+        return f"{tray} has a free spot for {size} and the fingers (room)"
+    inside = [x.args[0] for x in kb.state.atoms if x.predicate == "in" and x.args[1] == tray]
+    held = f"; in it: {', '.join(inside)}, which must come out first" if inside else ""
+    return f"{tray} has no free spot for {size} and the fingers{held}"
+
+
 def _support_line(kb: KnowledgeBase, atom: Atom) -> str:
     if atom.predicate == "matching":
         o, t = atom.args
@@ -86,6 +96,8 @@ def explain(kb: KnowledgeBase, goal: Goal) -> str:
         if subj and subj in kb.table:
             lines.append(f"    now: {_where(kb, subj)}; {grasp_reason(kb, subj)}")
             lines.append(f"    geometry: {_geometry(kb, subj)}")
+        if a.predicate == "in" and len(a.args) == 2 and a.args[1] in kb.rooms:
+            lines.append(f"    tray: {_room_line(kb, a.args[1])}")
         if a.predicate == "at_region":
             try:
                 r = kb.state.region(a.args[1])

@@ -3,7 +3,8 @@
 :func:`build_kb` does the whole derivation and keeps every intermediate (symbol table, fact text,
 all shown atoms) for ``plantorv facts`` / ``explain``; :func:`build_state` is the planning entry point.
 Geometry is written as integer millimetres (clingo integers are 32-bit and exact); the rules and
-their tolerances are in ``plantorv/domains/relations.lp``.
+their tolerances are in ``plantorv/domains/relations.lp``. Whether a tray has room for one more object
+(``room/1``) is a grid search over its floor, done in Python by :mod:`plantorv.knowledge.spots`.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from plantorv.errors import KnowledgeError
+from plantorv.knowledge import spots
 from plantorv.knowledge.asp import AspResult, default_consts, no_gc, solve
 from plantorv.knowledge.geometry import (
     WorkFrame,
@@ -22,7 +24,16 @@ from plantorv.knowledge.geometry import (
     object_source_position,
     work_frame,
 )
-from plantorv.knowledge.state import PREDICATES, Arm, Atom, ObjectSymbol, ObjectType, Region, SymbolicState
+from plantorv.knowledge.state import (
+    PREDICATES,
+    ROOM_KNOWN,
+    Arm,
+    Atom,
+    ObjectSymbol,
+    ObjectType,
+    Region,
+    SymbolicState,
+)
 from plantorv.knowledge.symbols import SymbolTable, slug
 from plantorv.knowledge.vocab import color_of, type_of
 from plantorv.logs import get_logger
@@ -34,6 +45,8 @@ log = get_logger("knowledge")
 # Static relations kept next to the state (not planning fluents).
 DERIVED = ("between", "matching", "fits_gripper", "depth_confident", "reachable", "graspable", "unlocated",
            "inconsistent")
+# room_known(T) (state.ROOM_KNOWN): room(T) was measured for tray T, so its absence means T is full (static,
+# in `derived`). Trays without it (no geometry, no graspable object to measure with) are unlimited to planning.
 
 
 @dataclass(frozen=True)
@@ -67,6 +80,8 @@ class KnowledgeBase:
     result: AspResult
     state: SymbolicState
     consts: dict[str, int] = field(default_factory=dict)
+    rooms: dict[str, bool] = field(default_factory=dict)  # tray → has room (trays that were measured)
+    room_footprint_m: tuple[float, float] | None = None  # the typical object room was measured for
 
     def derived(self, predicate: str | None = None) -> list[Atom]:
         return [_atom(n, a) for n, a in self.result.atoms if predicate is None or n == predicate]
@@ -81,6 +96,11 @@ class KnowledgeBase:
         """Facts and derived atoms as one clingo-readable program (what ``plantorv facts`` prints)."""
         lines = ["% plantorv facts", self.facts.rstrip(), "", "% derived by plantorv/domains/relations.lp"]
         lines += [f"{a}." for a in self.derived()]
+        if self.room_footprint_m is not None:
+            fl, fs = (round(v * 1000) for v in self.room_footprint_m)
+            lines += ["", f"% computed by plantorv/knowledge/spots.py: free floor for a {fl}x{fs} mm object "
+                      "and the 2F-85's fingers"]
+            lines += [f"{ROOM_KNOWN}({t})." + (f" room({t})." if ok else "") for t, ok in self.rooms.items()]
         return "\n".join(lines) + "\n"
 
 
@@ -196,16 +216,69 @@ def build_kb(scene: Scene, *, arms: tuple[Arm, ...] | None = None, consts: Mappi
         Region(symbol=g.symbol, kind="between", refs=g.refs, center_m=frame.back(g.center), radius_m=g.radius)
         for g in geoms
     )
+    reference = _room_footprint(objs, graspable)
     with no_gc():  # up to a million atoms at 10k-object scenes
         all_atoms = [_atom(n, a) for n, a in result.atoms]
+        rooms = _rooms(objs, reference, merged) if reference is not None else {}
     state = SymbolicState(
         objects=symbols, regions=regions, arms=arms,
-        atoms=tuple(a for a in all_atoms if a.predicate in PREDICATES),
-        derived=tuple(a for a in all_atoms if a.predicate in DERIVED),
+        atoms=tuple(a for a in all_atoms if a.predicate in PREDICATES)
+        + tuple(Atom(predicate="room", args=(t,)) for t, ok in rooms.items() if ok),
+        derived=tuple(a for a in all_atoms if a.predicate in DERIVED)
+        + tuple(Atom(predicate=ROOM_KNOWN, args=(t,)) for t in rooms),
         frame=frame.name,
     )
     log.info("knowledge base: %d objects, %d regions, %d atoms", len(symbols), len(regions), len(result.atoms))
-    return KnowledgeBase(scene, table, frame, table_z_mm, tuple(objs), facts, result, state, merged)
+    return KnowledgeBase(scene, table, frame, table_z_mm, tuple(objs), facts, result, state, merged, rooms, reference)
+
+
+def _footprint_m(o: ObjectFacts) -> tuple[float, float] | None:
+    if o.obj.footprint_m is not None:
+        return (max(o.obj.footprint_m), min(o.obj.footprint_m))
+    if o.size_mm is None:
+        return None
+    return (max(o.size_mm[:2]) / 1000.0, min(o.size_mm[:2]) / 1000.0)
+
+
+def _room_footprint(objs: list[ObjectFacts], graspable: set[str]) -> tuple[float, float] | None:
+    """Room is measured for the scene's typical object: the median footprint of what can be moved."""
+    fps = [fp for o in objs if o.symbol in graspable and (fp := _footprint_m(o)) is not None]
+    return spots.typical_footprint(fps)
+
+
+def _rooms(objs: list[ObjectFacts], footprint: tuple[float, float], consts: Mapping[str, int]) -> dict[str, bool]:
+    """tray → whether its floor has a free spot for ``footprint`` (and the fingers), given what is in it."""
+    boxed = [(o, c, e) for o in objs if (c := o.center_mm) is not None and (e := o.size_mm) is not None]
+    trays = sorted(((o, c, e) for o, c, e in boxed if o.type == "tray"), key=lambda t: t[0].symbol)
+    if not trays:
+        return {}
+    # movable boxes (mm) hashed by ROOM_CELL_MM cells, so each tray looks only at its neighbours
+    movers = [(c, e) for o, c, e in boxed if o.type not in ("tray", "robot")]
+    cells: dict[tuple[int, int], list[int]] = {}
+    for i, (c, e) in enumerate(movers):
+        for key in _cells(c, e):
+            cells.setdefault(key, []).append(i)
+    max_grip = (consts["gripper_open_mm"] - consts["grip_margin_mm"]) / 1000.0
+    out: dict[str, bool] = {}
+    for t, tc, te in trays:
+        rim = tc[2] + te[2] / 2.0
+        near = sorted({i for key in _cells(tc, te) for i in cells.get(key, ())})
+        boxes = [spots.Box(c[0] / 1000.0, c[1] / 1000.0, e[0] / 1000.0, e[1] / 1000.0)
+                 for c, e in (movers[i] for i in near)
+                 if 2 * abs(c[0] - tc[0]) < e[0] + te[0] and 2 * abs(c[1] - tc[1]) < e[1] + te[1]
+                 and c[2] - e[2] / 2.0 < rim + consts["z_tol_mm"]]  # over the tray's box, not above its rim
+        floor = spots.tray_floor((tc[0] / 1000.0, tc[1] / 1000.0), (te[0] / 1000.0, te[1] / 1000.0), t.obj.footprint_m)
+        out[t.symbol] = spots.has_room(floor, boxes, footprint, max_grip_m=max_grip)
+    return out
+
+
+ROOM_CELL_MM = 250  # spatial hash cell of _rooms: speed only, answers do not depend on it
+
+
+def _cells(c: tuple[int, int, int], e: tuple[int, int, int]) -> list[tuple[int, int]]:
+    x0, x1 = (c[0] * 2 - e[0]) // (2 * ROOM_CELL_MM), (c[0] * 2 + e[0]) // (2 * ROOM_CELL_MM)
+    y0, y1 = (c[1] * 2 - e[1]) // (2 * ROOM_CELL_MM), (c[1] * 2 + e[1]) // (2 * ROOM_CELL_MM)
+    return [(x, y) for x in range(x0, x1 + 1) for y in range(y0, y1 + 1)]
 
 
 def build_state(scene: Scene, *, arms: tuple[Arm, ...] | None = None) -> SymbolicState:

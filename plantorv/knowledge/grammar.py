@@ -272,7 +272,8 @@ class Grammar:
         for a in self.state.derived:
             if a.predicate == "matching":
                 matching.setdefault(a.args[0], []).append(a.args[1])
-        cands = symbols or self._subjects(subjects)
+        cands = symbols or self._subjects(subjects, graspable_only=False)
+        collective = not symbols and any(_collective(np) for np in subjects)
         for s in cands:
             o = self.state.object(s)
             if colors is not None and o.color not in colors:
@@ -285,6 +286,8 @@ class Grammar:
                 why = f"{s} left out: no {o.color} tray"
             elif len(trays) > 1:
                 raise AmbiguousReferenceError(f"{s} matches several {o.color} trays ({', '.join(trays)}); name one")
+            elif collective and not o.graspable:  # "the blocks": the ones the robot can move
+                why = f"{s} left out: not graspable ({self._why_not_graspable(s)})"
             else:
                 self.out.add(Atom(predicate="in", args=(s, trays[0])), "matching(O,T) → in(O,T)",
                              (self._phrase(s),), (Atom(predicate="matching", args=(s, trays[0])),))
@@ -298,13 +301,38 @@ class Grammar:
         return moved
 
     # ------------------------------------------------------------------ resolution helpers
-    def _subjects(self, nps: list[NounPhrase]) -> list[str]:
+    def _subjects(self, nps: list[NounPhrase], graspable_only: bool = True) -> list[str]:
         out: list[str] = []
         for np in nps:
             got = self.r.resolve(np, "movable")
+            if graspable_only and _collective(np):
+                got = self._graspable_only(np, got)
             self.out.resolved[np.text] = ",".join(got)
             out += [g for g in got if g not in out]
         return out
+
+    def _graspable_only(self, np: NounPhrase, got: list[str]) -> list[str]:
+        """A collective phrase ("each object", "the blocks") means the ones the robot can move; named
+        objects ("the big box") are kept, and planning says why they cannot move."""
+        keep = [g for g in got if self.state.object(g).graspable]
+        dropped = [g for g in got if g not in keep]
+        for g in dropped:
+            self.out.left_out.append(f"{g} left out: not graspable ({self._why_not_graspable(g)})")
+        if not keep:
+            raise GoalError(f"none of {np.text!r} can be grasped: "
+                            + "; ".join(f"{g}: {self._why_not_graspable(g)}" for g in dropped))
+        return keep
+
+    def _why_not_graspable(self, symbol: str) -> str:
+        d = set(self.state.derived)
+        why = []
+        if Atom(predicate="fits_gripper", args=(symbol,)) not in d:
+            why.append("too wide for the 2F-85")
+        if Atom(predicate="depth_confident", args=(symbol,)) not in d:
+            why.append("its depth is uncertain")
+        if not any(a.predicate == "reachable" and a.args[0] == symbol for a in d):
+            why.append("out of reach")
+        return ", ".join(why) or "see plantorv explain"
 
     def _resolve_targets(self, nps: list[NounPhrase], role: str) -> list[str]:
         out: list[str] = []
@@ -341,6 +369,11 @@ class Grammar:
             if symbol in v.split(","):
                 return k
         return symbol
+
+
+def _collective(np: NounPhrase) -> bool:
+    """ "each object", "the blocks", "everything": a class, not objects named one by one (or counted)."""
+    return np.pronoun is None and np.count is None and (np.plural or np.quant == "all")
 
 
 class GrammarParser:

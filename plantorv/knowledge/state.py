@@ -11,6 +11,12 @@ Predicates (initial state and goals) use this vocabulary:
 - ``on_table(O)``      O stands on the table (not in a tray, not on a block)
 - ``clear(O)``         nothing stands on O
 - ``at_region(O, R)``  O stands on the table inside region R (e.g. ``between_<t1>_<t2>``)
+- ``room(T)``          tray T has a free spot for one more typical object of the scene and the gripper's
+                       fingers (initial state only, never a goal; see :mod:`plantorv.knowledge.spots`).
+                       ``derived`` holds ``room_known(T)`` for every tray that was measured: a measured
+                       tray without ``room(T)`` is full. Trays never measured are treated as unlimited.
+
+:data:`GOAL_PREDICATES` are the ones a goal may use.
 """
 
 from __future__ import annotations
@@ -22,7 +28,9 @@ from pydantic import Field
 from plantorv.model.base import Frozen, Vec3
 
 ObjectType = Literal["block", "tray", "cylinder", "box", "robot", "unknown"]
-PREDICATES = ("in", "on", "on_table", "clear", "at_region")
+GOAL_PREDICATES = ("in", "on", "on_table", "clear", "at_region")
+PREDICATES = (*GOAL_PREDICATES, "room")
+ROOM_KNOWN = "room_known"  # derived: room(T) was measured for tray T
 
 
 class Atom(Frozen):

@@ -64,6 +64,12 @@ class CameraIntrinsics(Frozen):
             raise ValueError("distortion coefficients must be finite")
         if self.distortion_model == "plumb_bob" and any(self.distortion[5:]):
             raise ValueError("plumb_bob takes 5 coefficients (k1 k2 p1 p2 k3); use rational_polynomial for 8")
+        if self.distortion_model != "none" and len(self.distortion) not in (0, 4, 5, 8):
+            # OpenCV reads 4, 5 or 8 coefficients; any other count is a truncated or mislabelled calibration.
+            raise ValueError(
+                f"distortion has {len(self.distortion)} coefficients; give 4, 5 or 8 "
+                "(k1 k2 p1 p2 [k3 [k4 k5 k6]]) as OpenCV does"
+            )
         return self
 
     # -- matrices -----------------------------------------------------------------------------------

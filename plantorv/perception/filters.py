@@ -11,7 +11,11 @@ Rules, in order (perception-and-evaluation.md §3.2 for the paper's values):
    bound. The paper's band is tuned to SAM masks on 1080p frames of its camera height; a 4 cm block at
    0.9 m covers ~0.1 % of a 1080p image, so each backend declares its own defaults
    (``default_filters`` on the class): the geometric segmenter uses 0.01–15 % without robot band.
-5. **redundancy**, a consistent rule (unlike the paper's, which keeps the larger mask of a pair at IoU
+5. **robot base** (when the rig knows ``T_base_camera``): pixels whose point lies within
+   ``robot_base_radius_m`` of the base frame's z axis are the robot's own base (a UR3 base is a 64 mm
+   cylinder at the origin), not a workspace object. A mask made mostly (≥ ``robot_fraction`` of its
+   valid points) of such pixels is dropped; any other mask loses them (mixed pixels at the base's foot).
+6. **redundancy**, a consistent rule (unlike the paper's, which keeps the larger mask of a pair at IoU
    (0.01, 0.4] and the smaller above 0.4, against its own docstring): two masks with IoU ≥
    ``iou_duplicate`` are the same object and the one with the higher score survives (ties: the larger).
    A mask lying mostly (≥ ``containment``) inside a larger one is *not* dropped — a block in a tray, a
@@ -28,6 +32,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from plantorv.logs import get_logger
+from plantorv.model.transform import Transform
 from plantorv.perception.base import Segment
 
 log = get_logger("perception")
@@ -43,6 +48,9 @@ class FilterConfig:
     containment: float = 0.85
     plane_band_m: float = 0.004
     plane_fraction: float = 0.9
+    # The UR3 base radius (64 mm) plus sensor noise and mixed pixels; workspace objects stand >= 0.15 m out.
+    robot_base_radius_m: float | None = 0.08
+    robot_fraction: float = 0.5
 
 
 PAPER_FILTERS = FilterConfig()
@@ -54,15 +62,40 @@ class Dropped:
     reason: str
 
 
+def robot_base_pixels(points_camera: np.ndarray, t_base_camera: Transform | None, radius_m: float | None
+                      ) -> np.ndarray | None:
+    """(H, W) bool: pixels whose camera point lies within ``radius_m`` of the robot base's z axis (None when
+    the rig does not know where the robot is)."""
+    if t_base_camera is None or radius_m is None:
+        return None
+    r = np.asarray(t_base_camera.rotation, dtype=np.float32)
+    t = np.asarray(t_base_camera.translation_m, dtype=np.float32)
+    xy = points_camera @ r[:2].T + t[:2]  # base-frame x, y of every pixel
+    with np.errstate(invalid="ignore"):
+        return np.asarray(np.hypot(xy[..., 0], xy[..., 1]) < radius_m)
+
+
 def apply_filters(
-    segments: list[Segment], config: FilterConfig | None = None, heights_m: np.ndarray | None = None
+    segments: list[Segment], config: FilterConfig | None = None, heights_m: np.ndarray | None = None,
+    robot_px: np.ndarray | None = None,
 ) -> tuple[list[Segment], list[Dropped]]:
-    """Filter ``segments``; ``heights_m`` (H, W) above the support plane enables the plane rule."""
+    """Filter ``segments``; ``heights_m`` (H, W) above the support plane enables the plane rule and
+    ``robot_px`` (H, W, from :func:`robot_base_pixels`) the robot-base rule."""
     cfg = config or PAPER_FILTERS
     dropped: list[Dropped] = []
     survivors: list[tuple[int, Segment]] = []
     for i, s in enumerate(segments):
         m = np.asarray(s.mask, dtype=bool)
+        if robot_px is not None and heights_m is not None:
+            on_robot = m & robot_px
+            if on_robot.any():
+                valid = int((m & np.isfinite(heights_m)).sum())
+                if int(on_robot.sum()) >= cfg.robot_fraction * max(valid, 1):
+                    dropped.append(Dropped(i, f"robot base: {int(on_robot.sum())} of its {valid} points lie "
+                                              f"within {cfg.robot_base_radius_m} m of the base axis"))
+                    continue
+                m = m & ~on_robot
+                s = replace(s, mask=m)
         area = int(m.sum())
         pct = 100.0 * area / m.size if m.size else 0.0
         reason = _single_reason(m, area, pct, cfg, heights_m)

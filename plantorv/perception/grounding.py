@@ -18,6 +18,8 @@ Geometry (table frame of :mod:`plantorv.perception.geometry`):
   (+1 cm tolerance for occluded feet). The box is the footprint rectangle (minimum-area rectangle of the
   points in the table plane) from bottom to top; ``position_base_m`` is its centre in the base frame and
   ``size_m`` its extent along base x, y, z (the knowledge layer derives in / on / on_table from these).
+  ``footprint_m`` is the rectangle's own (long, short) sides: a turned object's axis-aligned ``size_m``
+  overstates the width a gripper must close around (a 10 × 5.5 cm charger at 70° spans 86 mm in y).
   Without ``T_base_camera`` the base fields are null and ``size_m`` gives the rectangle's sides and the
   height in the table frame.
 * **Grasp point** (beyond the paper): the centre of the top face — the rectangle centre of the points
@@ -65,6 +67,7 @@ class Grounded:
     position_camera_m: tuple[float, float, float] | None = None
     position_base_m: tuple[float, float, float] | None = None
     size_m: tuple[float, float, float] | None = None
+    footprint_m: tuple[float, float] | None = None
     grasp_px: tuple[float, float] | None = None
     grasp_depth_mm: float | None = None
     measure: Measure | None = None
@@ -232,8 +235,9 @@ def _finish(g: Grounded, seg: Segment, all_: list[tuple[Grounded, Segment]], pla
     else:
         pos_base = None
         size = (float(m.size_ab[0]), float(m.size_ab[1]), float(top - bottom))
-    return replace(g, position_base_m=pos_base, size_m=size, grasp_px=grasp_px, grasp_depth_mm=grasp_depth,
-                   bottom_m=bottom)
+    footprint = (float(max(m.size_ab)), float(min(m.size_ab)))
+    return replace(g, position_base_m=pos_base, size_m=size, footprint_m=footprint, grasp_px=grasp_px,
+                   grasp_depth_mm=grasp_depth, bottom_m=bottom)
 
 
 __all__ = ["Grounded", "bbox_center_depth", "ground", "mask_bbox", "to_plane_frame"]

@@ -21,7 +21,7 @@ from plantorv.model.frame import RGBDFrame
 from plantorv.model.mask import RLEMask
 from plantorv.model.scene import ImageSize, ObjectAttributes, Plane, Provenance, Scene, SceneObject
 from plantorv.perception.base import Annotation, BackendOptions, FrameContext, Segment
-from plantorv.perception.filters import FilterConfig, apply_filters
+from plantorv.perception.filters import FilterConfig, apply_filters, robot_base_pixels
 from plantorv.perception.grounding import DEPTH_METHODS, Grounded, ground
 from plantorv.perception.plane import fit_support_plane, heights
 from plantorv.perception.registration import deproject_image
@@ -100,7 +100,8 @@ def perceive(
                                support_plane=plane)
             segments = list(seg_b.segment(ctx))
             cfg = filters or getattr(seg_b, "default_filters", None) or FilterConfig()
-            kept, _dropped = apply_filters(segments, cfg, heights(ctx.points_camera, plane))
+            robot = robot_base_pixels(ctx.points_camera, frame.rig.T_base_camera, cfg.robot_base_radius_m)
+            kept, _dropped = apply_filters(segments, cfg, heights(ctx.points_camera, plane), robot)
             anns = list(ann_b.annotate(ctx, kept)) if kept else []
             if len(anns) != len(kept):
                 raise PerceptionError(f"annotator {annotator!r} returned {len(anns)} annotations for {len(kept)} masks")
@@ -145,6 +146,7 @@ def _scene_object(i: int, seg: Segment, ann: Annotation, g: Grounded) -> SceneOb
         position_camera_m=g.position_camera_m,
         position_base_m=g.position_base_m,
         size_m=g.size_m,
+        footprint_m=g.footprint_m,
         grasp_px=g.grasp_px,
         grasp_depth_mm=g.grasp_depth_mm,
         confidence=float(min(1.0, max(0.0, min(g.confidence, ann.confidence) if ann.confidence is not None else g.confidence))),

@@ -117,6 +117,15 @@ def _quality_cmd(self: Any, domain_filename: str, problem_filename: str, plan_fi
     return [*cmd[:i], "-quality", *cmd[i + 2:]]
 
 
+def _tamer_static_fluents(problem: Any) -> None:
+    """up-tamer turns each static fluent into a constant built from its initial values and fails with a
+    KeyError on one that has none (``region_time`` when the task keeps no region): such a fluent is left
+    an ordinary fluent instead. Only this child's copy of the problem is touched."""
+    original = problem.get_static_fluents
+    valued = {k.fluent() for k in problem.initial_values}
+    problem.get_static_fluents = lambda: {f for f in original() if f in valued}
+
+
 def _solve_in_child(conn: Connection, engine: str, problem: Any) -> None:
     os.setpgid(0, 0)  # own group: the parent kills planner binaries with us
     t0 = time.perf_counter()
@@ -126,6 +135,8 @@ def _solve_in_child(conn: Connection, engine: str, problem: Any) -> None:
         problem.environment.credits_stream = None
         if engine == "aries":
             os.environ.setdefault("ARIES_ROLL", "false")  # avoids the action-rolling panic (dependencies.md §1.6)
+        if engine == "tamer":
+            _tamer_static_fluents(problem)
         params = {"-seed": str(LPG_SEED)} if engine.startswith("lpg") else None
         with problem.environment.factory.OneshotPlanner(name=_factory_name(engine), params=params) as planner:
             if engine == "lpg-quality":

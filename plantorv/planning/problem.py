@@ -17,12 +17,14 @@ from plantorv.planning.domains import parsed_domain
 from plantorv.planning.task import Task
 
 # Which initial/goal predicates each domain can state; anything else for a kept object is an error.
+# (room is initial-state only: never a goal, see task.GOAL_PREDICATES.)
 EXPRESSIBLE = {
-    "tray-sorting": {"in", "on_table"},
+    "tray-sorting": {"in", "on_table", "room"},
     "stacking": {"on", "on_table", "clear"},
-    "tabletop": {"in", "on", "on_table", "clear", "at_region"},
+    "tabletop": {"in", "on", "on_table", "clear", "at_region", "room"},
 }
-IGNORABLE_INIT = {"tray-sorting": {"at_region", "clear"}, "stacking": {"at_region", "clear"}, "tabletop": set()}
+IGNORABLE_INIT = {"tray-sorting": {"at_region", "clear"}, "stacking": {"at_region", "clear", "room"},
+                  "tabletop": set()}
 
 
 def check_expressible(task: Task, domain: str) -> None:

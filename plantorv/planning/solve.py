@@ -16,6 +16,7 @@ from plantorv.planning.domains import DOMAINS, choose_domain, domain_text
 from plantorv.planning.partial_order import derive_orderings
 from plantorv.planning.plan import Plan
 from plantorv.planning.problem import build_problem
+from plantorv.planning.simplify import drop_round_trips
 from plantorv.planning.task import Task, build_task
 
 log = get_logger("planning")
@@ -63,7 +64,8 @@ def prepare(state: SymbolicState, goal: Goal, domain: str = "auto", arms: int | 
     """The checked task, the chosen domain and the unified-planning problem."""
     task = build_task(state, goal.atoms, arms_for(state, arms))
     if domain == "auto":
-        dom = choose_domain(state, task.goal, set(task.items))
+        # objects kept only to make room in a full tray may have to go back on the table: tabletop can say so
+        dom = "tabletop" if task.leavers else choose_domain(state, task.goal, set(task.items))
     elif domain in DOMAINS:
         dom = domain
     else:
@@ -136,12 +138,19 @@ def plan_goal(
             log.warning("%s", exc)
             rejected.append(str(exc))
             return False
+        kept = drop_round_trips(problem, outcome.actions)
+        if len(kept) < len(outcome.actions):
+            log.info("dropped %d actions of round trips from the %s plan", len(outcome.actions) - len(kept), outcome.engine)
+            up_plan = convert.to_up_plan(problem, kept)
         accepted["plan"] = up_plan
         return True
 
     winner, outcomes = engines.race(problem, names, timeout_s, accept, schedule(names, task))
     if "plan" not in accepted:
-        raise PlanningError(_failure(winner, outcomes, rejected, goal, timeout_s))
+        msg = _failure(winner, outcomes, rejected, goal, timeout_s)
+        if task.full_trays and msg.startswith("goal unreachable"):
+            msg += f" (tray(s) {', '.join(task.full_trays)} start with no free spot)"
+        raise PlanningError(msg)
     log.info("plan from %s in %.3f s", winner.engine, winner.seconds)
     return _to_plan(task, dom, goal, problem, accepted["plan"], winner.engine, scene_file, time.perf_counter() - t0)
 

@@ -3,8 +3,15 @@
 Only the objects the goal is about, plus every object sharing a stack with them (what stands on a block
 that must move has to be moved first; what it stands on is named by ``on``), and the trays and regions
 they use are kept, so problems stay small. Before any engine runs, the goal is checked for what can be
-told without search: unknown symbols, contradictory goal atoms, objects that cannot be grasped, and
-objects or places no arm reaches. Each is a one-line :class:`PlanningError`.
+told without search: unknown symbols, contradictory goal atoms, objects that cannot be grasped, objects
+or places no arm reaches, and full target trays nothing can be taken out of. Each is a one-line
+:class:`PlanningError`.
+
+Tray room (``room(T)``, see :mod:`plantorv.knowledge.state`): a tray the knowledge layer measured
+(``room_known(T)``) has room only if ``room(T)`` holds; a tray it did not measure (abstract states,
+scenes without geometry) is unlimited and gets ``room(T)`` here. The graspable objects in a full target
+tray join the task (they may have to make room), and the returned ``Task.state`` carries the added
+atoms and the task's arms, so the plan's initial state is the one that was solved.
 """
 
 from __future__ import annotations
@@ -13,7 +20,7 @@ import math
 from dataclasses import dataclass, field
 
 from plantorv.errors import PlanningError
-from plantorv.knowledge.state import Arm, Atom, ObjectSymbol, Region, SymbolicState
+from plantorv.knowledge.state import ROOM_KNOWN, Arm, Atom, ObjectSymbol, Region, SymbolicState
 from plantorv.logs import get_logger
 from plantorv.model.base import Vec3
 
@@ -36,6 +43,8 @@ class Task:
     init: list[Atom]  # the initial atoms restricted to the kept symbols
     spot: dict[str, Vec3 | None] = field(default_factory=dict)  # symbol → position used for reach/duration
     reaches: dict[tuple[str, str], bool] = field(default_factory=dict)  # (arm, symbol) → reachable
+    leavers: list[str] = field(default_factory=list)  # objects not in the goal kept to make room in a full tray
+    full_trays: list[str] = field(default_factory=list)  # kept trays that start without room
 
     @property
     def pending(self) -> list[Atom]:
@@ -139,20 +148,57 @@ def build_task(state: SymbolicState, goal_atoms: tuple[Atom, ...], arms: list[Ar
 
     on_pairs = [(a.args[0], a.args[1]) for a in state.atoms if a.predicate == "on"]
     seed = {s for a in goal for s in a.args if s in objects and objects[s].type != "tray"}
-    items = _stack_closure(seed, on_pairs)
+    full = _full_targets(state, goal)
+    leavers = sorted({o for t in full for o in full[t] if objects[o].graspable} - seed)
+    items = _stack_closure(seed | set(leavers), on_pairs)
     trays = {a.args[1] for a in goal if a.predicate == "in"}
     trays |= {a.args[1] for a in state.atoms if a.predicate == "in" and a.args[0] in items}
     regs = {a.args[1] for a in goal if a.predicate == "at_region"}
     regs |= {a.args[1] for a in state.atoms if a.predicate == "at_region" and a.args[0] in items}
     kept = items | trays | regs
     init = [a for a in state.atoms if all(s in kept for s in a.args)]
+    unlimited = _unlimited_trays(state, trays, init)
+    init += unlimited
     _check_located(items, init, objects)
 
     spot = _table_spots(items, trays, regs, init, objects, regions)
     reaches = {(arm.symbol, s): arm_reaches(arm, spot[s]) for arm in arm_list for s in spot}
-    task = Task(state, goal, sorted(items), sorted(trays), sorted(regs), arm_list, init, spot, reaches)
+    solved_state = state.model_copy(update={"atoms": state.atoms + tuple(unlimited), "arms": tuple(arm_list)})
+    task = Task(solved_state, goal, sorted(items), sorted(trays), sorted(regs), arm_list, init, spot, reaches,
+                leavers, sorted(set(full) & trays))
     _check_reach(task, objects, on_pairs)
+    _check_room(task, full, objects)
     return task
+
+
+def _unlimited_trays(state: SymbolicState, trays: set[str], init: list[Atom]) -> list[Atom]:
+    """``room(T)`` for every kept tray whose room was never measured."""
+    measured = {a.args[0] for a in state.derived if a.predicate == ROOM_KNOWN}
+    have = {a.args[0] for a in init if a.predicate == "room"}
+    return [Atom(predicate="room", args=(t,)) for t in sorted(trays - measured - have)]
+
+
+def _full_targets(state: SymbolicState, goal: tuple[Atom, ...]) -> dict[str, list[str]]:
+    """Measured target trays without room (something must enter them) → the objects now in them."""
+    measured = {a.args[0] for a in state.derived if a.predicate == ROOM_KNOWN}
+    have = set(state.atoms)
+    targets = {a.args[1] for a in goal if a.predicate == "in" and a not in have}
+    full = {t for t in targets & measured if Atom(predicate="room", args=(t,)) not in have}
+    return {t: sorted(a.args[0] for a in state.atoms if a.predicate == "in" and a.args[1] == t) for t in sorted(full)}
+
+
+def _check_room(task: Task, full: dict[str, list[str]], objects: dict[str, ObjectSymbol]) -> None:
+    """A full target tray needs something in it that an arm can take out."""
+    arms = [a.symbol for a in task.arms]
+    for t, inside in full.items():
+        movable = [o for o in inside if objects[o].graspable and any(task.reaches[(a, o)] for a in arms)]
+        if movable:
+            continue
+        entering = ", ".join(a.args[0] for a in task.pending if a.predicate == "in" and a.args[1] == t)
+        held = (f"it holds {', '.join(inside)}, which no arm can take out (not graspable or out of reach)"
+                if inside else "it is empty, but its floor is too small for the object and the gripper's fingers")
+        raise PlanningError(f"goal unreachable: tray {t} has no free spot for {entering} ({held}); "
+                            "clear the tray or choose another one")
 
 
 def _check_located(items: set[str], init: list[Atom], objects: dict[str, ObjectSymbol]) -> None:

@@ -140,3 +140,12 @@ def test_execute_ur3_refuses_an_unvalidated_plan(cli, files, tmp_path: Path) -> 
     unvalidated = files["dir"] / "unvalidated.json"
     unvalidated.write_text(json.dumps(raw))
     assert_one_line_error(cli("execute", unvalidated, "--robot", "ur3://127.0.0.33", "--execute", "--yes"), "not validated")
+
+
+def test_execute_a_plan_made_from_a_sim_source_without_scene_flag(tmp_path: Path, cli) -> None:  # type: ignore[no-untyped-def]
+    plan_file = tmp_path / "p.json"
+    r = cli("plan", "sim:demo:colors", "put the red blocks in the red tray", "-o", str(plan_file))
+    assert r.code == 0, r.err
+    r = cli("execute", str(plan_file), "--robot", "sim")
+    assert r.code == 0, r.err
+    assert "succeeded" in r.out

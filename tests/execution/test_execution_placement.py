@@ -6,6 +6,8 @@ import math
 
 import pytest
 from execfixtures import block, move_to_tray, scene_from_world, symbolic, tray
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from plantorv.errors import ExecutionError
 from plantorv.execution.poses import TcpPose
@@ -157,3 +159,74 @@ def test_place_on_a_block_checks_the_opening_fingers() -> None:
     robot = SimRobot(w)
     report = execute_plan(Plan(domain="d", state=state, actions=(_move(0, "up", "low", "block"),)), scene_from_world(w), robot, speed=0.25)
     assert not report.success and _no_motion(robot)
+
+
+@pytest.mark.parametrize("measure", [True, False])
+def test_measured_grip_width_corrects_an_underestimated_size(measure: bool, monkeypatch: pytest.MonkeyPatch) -> None:
+    w = World(name="under")
+    w.add(SimObject(id="t", name="red tray", kind="tray", color="red", rgb=PALETTE["red"], size_m=(0.16, 0.12, 0.04), x=0.32, y=0.15))
+    w.add(block("a", "red", 0.22, -0.05))
+    w.add(block("b", "red", 0.30, -0.10))
+    scene = scene_from_world(w)  # both 40 mm blocks seen as 31 mm ones
+    scene = scene.model_copy(update={"objects": tuple(
+        o.model_copy(update={"footprint_m": (0.031, 0.031)}) if o.id in ("a", "b") else o for o in scene.objects)})
+    if not measure:
+        monkeypatch.setattr(Belief, "measured_grip", lambda self, symbol, width_m: False)
+    plan = Plan(domain="d", state=symbolic(w), actions=(move_to_tray(0, "a", "t", 0.0), move_to_tray(1, "b", "t", 5.0)))
+    report = execute_plan(plan, scene, SimRobot(w), speed=0.25)
+    if measure:
+        assert report.success, report.summary()
+        assert w.get("a").support == "t" and w.get("b").support == "t" and w.problems() == []
+    else:  # the photo's sizes alone put b down on the edge of a
+        assert not report.success and "cannot rest there" in (report.reason or "")
+
+
+def test_region_in_the_camera_frame_is_mapped_to_the_base() -> None:
+    w = load_world("sim:demo:tower")
+    scene = scene_from_world(w)
+    assert scene.rig is not None and scene.rig.T_base_camera is not None
+    c_cam = scene.rig.T_base_camera.inverse().apply(__import__("numpy").array([0.32, 0.0, 0.0]))
+    region = Region(symbol="between", refs=("red_tray", "blue_tray"), center_m=tuple(float(v) for v in c_cam), radius_m=0.1)  # type: ignore[arg-type]
+    belief = Belief.from_scene(scene, {}, SymbolicState(regions=(region,), frame="camera"))
+    (x, y), r = belief.region("between")
+    assert (x, y) == pytest.approx((0.32, 0.0), abs=1e-9) and r == 0.1
+    bare = Belief.from_scene(scene.model_copy(update={"rig": scene.rig.with_base(None)}), {}, SymbolicState(regions=(region,), frame="camera"))
+    with pytest.raises(ExecutionError, match="camera frame.*plantorv calibrate"):
+        bare.region("between")
+
+
+@settings(max_examples=20, deadline=None)
+@given(n=st.integers(0, 2), us=st.lists(st.floats(-0.05, 0.05), min_size=2, max_size=2),
+       yaws=st.lists(st.floats(-0.4, 0.4), min_size=3, max_size=3), grow=st.integers(0, 1))
+def test_tray_spots_leave_room_for_the_object_and_the_fingers_in_the_true_world(n: int, us: list[float], yaws: list[float], grow: int) -> None:
+    from plantorv.execution.clearance import finger_footprints
+
+    w = World(name="prop")
+    w.add(SimObject(id="t", name="red tray", kind="tray", color="red", rgb=PALETTE["red"], size_m=(0.16, 0.12, 0.04), x=0.32, y=0.15, yaw=yaws[2]))
+    placed = 0
+    for i in range(n):
+        try:
+            w.add(block(f"in{i}", "blue", 0.32 + us[i] * math.cos(yaws[2]), 0.15 + us[i] * math.sin(yaws[2]), yaw=yaws[i]))
+            placed += 1
+        except Exception:  # noqa: BLE001 - overlapping draws are simply skipped
+            continue
+    w.add(block("b", "red", 0.24, -0.06, yaw=yaws[0]))
+    belief = Belief.from_scene(scene_from_world(w, mask_grow_px=grow), {}, SymbolicState())
+    cfg = MotionConfig()
+    try:
+        pick = build(belief, MotionStep(kind="pick", object="b"), TcpPose.top_down(0.25, 0, 0.2), cfg)
+        place = build(belief, MotionStep(kind="place", object="b", target="t", target_kind="tray"), pick.end_pose, cfg)
+    except ExecutionError as exc:
+        assert placed == 2 and "has no free spot for b (occupied by" in str(exc)
+        return
+    assert place.place is not None
+    true_b = w.get("b")
+    obj_yaw = true_b.yaw + (place.yaw_rad - pick.yaw_rad)  # the object turns with the tool
+    moved = w.move("b", place.place.x, place.place.y, obj_yaw)
+    assert moved.support == "t" and w.problems() == []
+    opening = next(wp.width_m for wp in place.waypoints if wp.kind == "release")
+    assert opening is not None
+    for f in finger_footprints(place.place.x, place.place.y, place.yaw_rad, 0.02, opening / 2):
+        for o in w.placed:
+            if o.id.startswith("in"):
+                assert not f.overlaps(o.footprint()), f"finger would touch {o.id}"

@@ -60,7 +60,8 @@ def test_facts_text_has_integer_mm_geometry_and_attributes() -> None:
 def test_state_is_what_planning_reads() -> None:
     state = build_state(load_scene(SCENES / "between_trays.json"))
     assert {o.symbol for o in state.objects} == {"red_tray", "blue_tray", "orange_block", "green_block"}
-    assert all(a.predicate in ("in", "on", "on_table", "clear", "at_region") for a in state.atoms)
+    assert all(a.predicate in ("in", "on", "on_table", "clear", "at_region", "room") for a in state.atoms)
+    assert {str(a) for a in state.atoms if a.predicate == "room"} == {"room(red_tray)", "room(blue_tray)"}
     (region,) = state.regions
     assert region.symbol == "between_blue_tray_red_tray" and set(region.refs) == {"red_tray", "blue_tray"}
     assert region.center_m[0] == pytest.approx(0.30) and region.center_m[1] == pytest.approx(0.0, abs=1e-9)

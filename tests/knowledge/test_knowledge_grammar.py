@@ -91,9 +91,9 @@ FORMS: list[tuple[str, str, list[str]]] = [
      ["on(red_block,yellow_block)", "on(orange_block,red_block)"]),
     ("paper_colors", "put 2 red blocks in the red tray", ["in(red_block_1,red_tray)", "in(red_block_2,red_tray)"]),
     ("paper_colors", "move the yellow cube into the red bin", ["in(yellow_block,red_tray)"]),
-    ("paper_colors", "place everything in the blue tray",
+    ("paper_colors", "place everything in the blue tray",  # the yellow block is out of reach: left out
      ["in(blue_block_1,blue_tray)", "in(blue_block_2,blue_tray)", "in(red_block_1,blue_tray)",
-      "in(red_block_2,blue_tray)", "in(yellow_block,blue_tray)"]),
+      "in(red_block_2,blue_tray)"]),
     ("paper_tower", "Could you please put the red block on top of the yellow block?", ["on(red_block,yellow_block)"]),
     ("two_red_blocks", "put the big box on the table", ["on_table(big_box)"]),
     ("two_red_blocks", "put the second red block in the red tray", ["in(red_block_2,red_tray)"]),

@@ -12,6 +12,7 @@ from plantorv.planning import engines
 from plantorv.planning.durations import MAX_DURATION, MIN_DURATION
 from plantorv.planning.solve import plan_goal
 from tests.planning import scenes
+from tests.planning.scenes import at
 
 
 def _check(plan, state, goal) -> None:  # type: ignore[no-untyped-def]
@@ -32,7 +33,8 @@ def test_planning_sort_trays(planner: str) -> None:
     _check(plan, st, g)
     a = plan.actions[0]
     assert [s.kind for s in a.steps] == ["pick", "place"] and a.steps[1].target_kind == "tray"
-    assert a.at_start and a.end_add and all(x.predicate in ("in", "on_table") for x in a.at_start)
+    assert a.at_start and a.end_add and all(x.predicate in ("in", "on_table", "room") for x in a.at_start)
+    assert at("room", a.parameters[2]) in a.at_start and set(plan.state.atoms) >= {at("room", "red_tray"), at("room", "blue_tray")}
     # one arm: every action follows the previous one
     assert len(plan.orderings) == len(plan.actions) - 1
     assert plan.symbols["red_tray"] == "id_red_tray"

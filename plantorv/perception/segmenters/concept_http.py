@@ -48,6 +48,7 @@ from plantorv.errors import BackendUnavailableError, EndpointError, PerceptionEr
 from plantorv.logs import get_logger
 from plantorv.model.mask import RLEMask
 from plantorv.perception.base import BackendOptions, FrameContext, Segment
+from plantorv.perception.filters import FilterConfig
 from plantorv.perception.vlm.client import VlmClient, VlmConfig, key_problem
 from plantorv.perception.vlm.http import HttpJsonClient
 from plantorv.perception.vlm.images import downscale_short_side, encode
@@ -121,6 +122,9 @@ def decode_masks(answer: Any, prompts: list[str], shape: tuple[int, int], what: 
 
 class ConceptHttpSegmenter:
     name: ClassVar[str] = "concept-http"
+    # Object-level masks: the paper's 0.35 % lower bound (tuned to its camera) drops a 3 cm block, ~0.05 %
+    # of a 1080p image at 1 m; 0.02 % keeps it and still drops specks. Percentages scale with resolution.
+    default_filters: ClassVar[FilterConfig] = FilterConfig(min_area_pct=0.02)
 
     def __init__(self, options: BackendOptions | None = None, **fields: Any) -> None:
         self.options = options_from(options, fields, self.name)

@@ -17,7 +17,12 @@
 6. Pixels without depth count as candidates when their colour is not the table's and they lie in the
    depth camera's field of view (dark surfaces without sensor return, flying-pixel gaps on thin rims);
    touching same-colour pieces whose shared boundary is depth-continuous are merged back (cuts that
-   were not object boundaries).
+   were not object boundaries). A cut pixel whose nearest label lies across background grows a label
+   from inside its own piece instead (a tray wall without depth next to a block on the floor).
+7. Rim pieces an occluder cut off (a bottle in front of a tray's back wall) rejoin their tray; pieces
+   whose top is a filled patch (a block in a tray of its own colour) never count as rim
+   (:mod:`geometric_trays`). Depth-jump thresholds are metric (fraction of depth), the area thresholds
+   fractions of the image, so the same scene segments alike at any resolution.
 """
 
 from __future__ import annotations
@@ -30,9 +35,11 @@ from scipy import ndimage
 
 from plantorv.logs import get_logger
 from plantorv.perception.base import BackendOptions, FrameContext, Segment
-from plantorv.perception.color import srgb_to_linear
 from plantorv.perception.filters import FilterConfig
-from plantorv.perception.plane import fit_support_plane, heights
+from plantorv.perception.plane import fit_support_plane, heights, plane_basis
+from plantorv.perception.segmenters.geometric_chroma import chroma_distance as _chroma_distance
+from plantorv.perception.segmenters.geometric_chroma import chromaticity as _chromaticity
+from plantorv.perception.segmenters.geometric_trays import absorb_rim_pieces, enclosed_regions
 
 log = get_logger("perception")
 
@@ -41,8 +48,11 @@ log = get_logger("perception")
 class GeometricConfig:
     min_height_m: float = 0.012  # above the table noise band and a tray floor (5 mm + noise)
     table_chroma: float = 0.05  # colour distance from the table for a no-depth pixel to be a candidate
-    depth_jump_m: float = 0.008  # plus `depth_jump_px` pixel footprints
-    depth_jump_px: float = 6.0
+    depth_jump_m: float = 0.008  # plus `depth_jump_rel` × depth
+    # 6 pixel footprints of a 1080p colour camera (fx ≈ 1120). Metric rather than in pixels of the image at
+    # hand: at half resolution a pixel-based allowance doubles and two blocks 1.5 cm apart (a ~15 mm jump
+    # where one hides the other's foot) would no longer be cut apart.
+    depth_jump_rel: float = 6.0 / 1120.0
     chroma_edge: float = 0.035  # chromaticity change per pixel (Sobel, normalised)
     intensity_edge: float = 0.55  # |Δ log intensity| per pixel: only very strong steps (white/black)
     min_area_frac: float = 4e-5  # final masks smaller than this fraction of the image are noise
@@ -53,6 +63,12 @@ class GeometricConfig:
     same_color_chroma: float = 0.09
     tray_floor_ratio: float = 0.1  # enclosed area / rim area above which a component is a tray
     tray_min_top_m: float = 0.015
+    # A piece next to a tray floor whose top face is a filled patch at least this wide stands in the tray
+    # (a block); rim pieces have strip-shaped tops one wall thick.
+    standing_min_side_m: float = 0.02
+    standing_min_fill: float = 0.55
+    tray_max_side_m: float = 0.22  # a rim piece may not grow a tray beyond this
+    rim_margin_m: float = 0.015  # slack around a tray's footprint rectangle when collecting rim pieces
 
 
 class GeometricSegmenter:
@@ -85,7 +101,6 @@ class GeometricSegmenter:
         depth = ctx.depth_m
         valid = np.isfinite(depth)
         hh, ww = depth.shape
-        fx = _focal(ctx)
         chroma = _chromaticity(ctx.rgb)
         table = valid & (np.abs(h) < 0.004)
         ref = np.median(chroma[table], axis=0) if table.any() else np.median(chroma.reshape(-1, 3), axis=0)
@@ -94,7 +109,7 @@ class GeometricSegmenter:
         not_table = _chroma_distance(chroma, ref) > cfg.table_chroma
         cand = (valid & (h > cfg.min_height_m)) | (~valid & not_table & _depth_field_of_view(valid))
 
-        edges = _depth_edges(depth, cfg, fx) | _color_edges(chroma, cfg) | ~valid
+        edges = _depth_edges(depth, cfg) | _color_edges(chroma, cfg) | ~valid
         core = (cand & ~edges).astype(np.uint8)
         n, labels, stats, _ = cv2.connectedComponentsWithStats(core, connectivity=4)
         min_area = max(4, int(cfg.min_area_frac * hh * ww))
@@ -107,10 +122,13 @@ class GeometricSegmenter:
         labels = _assign_nearest(labels, cand & valid)
         labels = _join_same_color(labels, _assign_nearest(labels, cand), chroma, cfg)
         labels = _label_orphans(labels, cand, valid & (h > cfg.min_height_m), fragment)
-        labels = _merge_continuous(labels, depth, chroma, cfg, fx)
+        labels = _merge_continuous(labels, depth, chroma, cfg)
 
         kinds: dict[int, str] = {}
-        labels = _enclosed_regions(labels, h, chroma, cfg, kinds)
+        basis = plane_basis(plane).astype(np.float32)
+        ab = ctx.points_camera @ basis[:2].T  # (H, W, 2) coordinates in the table plane
+        labels = enclosed_regions(labels, h, chroma, cfg, kinds, ab)
+        labels = absorb_rim_pieces(labels, h, chroma, cfg, kinds, ab)
 
         segs: list[Segment] = []
         ids = np.unique(labels)
@@ -123,34 +141,15 @@ class GeometricSegmenter:
         return segs
 
 
-def _focal(ctx: FrameContext) -> float:
-    return float(ctx.frame.rig.color.fx)
-
-
-def _depth_edges(depth: np.ndarray, cfg: GeometricConfig, fx: float) -> np.ndarray:
-    """Pixels next to a depth jump larger than ``depth_jump_m + depth_jump_px`` pixel footprints."""
+def _depth_edges(depth: np.ndarray, cfg: GeometricConfig) -> np.ndarray:
+    """Pixels next to a depth jump larger than ``depth_jump_m + depth_jump_rel × depth``."""
     z = np.where(np.isfinite(depth), depth, 0.0).astype(np.float32)
     zmax = cv2.dilate(z, np.ones((3, 3), np.uint8))
     big = np.where(z > 0, z, np.float32(1e3))
     zmin = cv2.erode(big, np.ones((3, 3), np.uint8))
-    thr = np.float32(cfg.depth_jump_m) + np.float32(cfg.depth_jump_px / fx) * z
+    thr = np.float32(cfg.depth_jump_m) + np.float32(cfg.depth_jump_rel) * z
     valid = z > 0
     return valid & (((zmax - z) > thr) | ((z - zmin) > thr))
-
-
-def _chromaticity(rgb: np.ndarray) -> np.ndarray:
-    """(H, W, 3): r/(r+g+b), g/(r+g+b) of linear RGB (shading-invariant) and the linear intensity sum."""
-    lin = cv2.GaussianBlur(srgb_to_linear(rgb), (3, 3), 0)
-    s = lin.sum(axis=2) + np.float32(1e-3)
-    return np.dstack([lin[..., 0] / s, lin[..., 1] / s, s]).astype(np.float32)
-
-
-def _chroma_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Distance between chromaticity features (..., 3); dark or grey pixels have unreliable chromaticity,
-    so the intensity ratio counts too (white vs black), but only beyond the range shading produces."""
-    dc = np.hypot(a[..., 0] - b[..., 0], a[..., 1] - b[..., 1])
-    di = np.abs(np.log(a[..., 2]) - np.log(b[..., 2]))
-    return np.asarray(dc + 0.05 * np.maximum(di - 1.2, 0.0))
 
 
 def _color_edges(feat: np.ndarray, cfg: GeometricConfig) -> np.ndarray:
@@ -190,11 +189,37 @@ def _assign_nearest(labels: np.ndarray, allowed: np.ndarray) -> np.ndarray:
     out = labels.copy()
     ys, xs = np.nonzero(todo)
     out[ys[same], xs[same]] = lut_label[idx[same]]
+    if not same.all():
+        # The nearest labelled pixel lies in another piece (a tray wall without depth whose closest label
+        # is the block standing on the floor next to it): grow labels inside the piece instead.
+        out = _grow_within(out, todo & (out == 0), allowed)
     return out
 
 
-def _merge_continuous(labels: np.ndarray, depth: np.ndarray, feat: np.ndarray, cfg: GeometricConfig,
-                      fx: float) -> np.ndarray:
+def _grow_within(labels: np.ndarray, todo: np.ndarray, allowed: np.ndarray, max_steps: int = 400) -> np.ndarray:
+    """Geodesic label growth: ``todo`` pixels take a neighbour's label one pixel per step, moving only
+    through ``allowed`` pixels (a label never jumps across background)."""
+    ys, xs = np.nonzero(todo)
+    hh, ww = labels.shape
+    pad = 2
+    y0, y1 = max(0, int(ys.min()) - pad), min(hh, int(ys.max()) + pad + 1)
+    x0, x1 = max(0, int(xs.min()) - pad), min(ww, int(xs.max()) + pad + 1)
+    lab = labels[y0:y1, x0:x1].astype(np.float32)  # exact for labels below 2**24
+    free = todo[y0:y1, x0:x1] & allowed[y0:y1, x0:x1]
+    cross = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
+    for _ in range(max_steps):
+        grown = cv2.dilate(lab, cross)
+        new = free & (lab == 0) & (grown > 0)
+        if not new.any():
+            break
+        lab[new] = grown[new]
+    out = labels.copy()
+    out[y0:y1, x0:x1] = lab.astype(np.int32)
+    return out
+
+
+def _merge_continuous(labels: np.ndarray, depth: np.ndarray, feat: np.ndarray, cfg: GeometricConfig
+                      ) -> np.ndarray:
     """Undo cuts that were not object boundaries: two touching pieces of the same colour whose shared
     boundary is mostly depth-continuous are one object (a tray rim cut where its thin walls meet depth
     edges). Touching same-colour objects were never cut apart by anything but a depth jump, so this
@@ -210,7 +235,7 @@ def _merge_continuous(labels: np.ndarray, depth: np.ndarray, feat: np.ndarray, c
         lo, hi = np.minimum(a[sel], b[sel]).astype(np.int64), np.maximum(a[sel], b[sel]).astype(np.int64)
         dz = np.abs(za[sel] - zb[sel])
         known = np.isfinite(dz)  # pairs without depth on one side say nothing either way
-        thr = cfg.depth_jump_m + cfg.depth_jump_px / fx * np.nan_to_num(za[sel], nan=0.0)
+        thr = cfg.depth_jump_m + cfg.depth_jump_rel * np.nan_to_num(za[sel], nan=0.0)
         keys.append(lo * (int(labels.max()) + 1) + hi)
         cont.append(np.where(known, (dz < thr).astype(np.int8), np.int8(-1)))
     if not keys:
@@ -300,105 +325,4 @@ def _label_orphans(labels: np.ndarray, cand: np.ndarray, high: np.ndarray, min_a
     lut[big] = int(labels.max()) + 1 + np.arange(big.size)
     sel = lut[lab] > 0
     out[sel] = lut[lab][sel]
-    return out
-
-
-class _LabelStats:
-    """Per-label area, top height and median colour, computed on demand inside each label's bounding box."""
-
-    def __init__(self, labels: np.ndarray, h: np.ndarray, lab: np.ndarray) -> None:
-        self.labels, self.h, self.lab = labels, h, lab
-        self.slices = ndimage.find_objects(labels)
-        self._cache: dict[int, tuple[int, float, np.ndarray]] = {}
-
-    def get(self, k: int) -> tuple[int, float, np.ndarray]:
-        if k not in self._cache:
-            sl = self.slices[k - 1]
-            m = self.labels[sl] == k
-            hv = self.h[sl][m]
-            hv = hv[np.isfinite(hv)]
-            top = float(np.percentile(hv, 95)) if hv.size else 0.0
-            self._cache[k] = (int(m.sum()), top, np.median(self.lab[sl][m], axis=0))
-        return self._cache[k]
-
-
-def _inside_hull(labels: np.ndarray, k: int, owner: int, fraction: float = 0.9) -> bool:
-    """Does piece ``k`` lie inside the convex hull of ``owner`` (an object standing in a tray of the same
-    colour, rather than another piece of its rim)?"""
-    ys, xs = np.nonzero(labels == owner)
-    ky, kx = np.nonzero(labels == k)
-    if xs.size < 3 or kx.size == 0:
-        return False
-    hull = cv2.convexHull(np.stack([xs, ys], axis=1).astype(np.int32))
-    x0, y0 = int(min(xs.min(), kx.min())), int(min(ys.min(), ky.min()))
-    canvas = np.zeros((int(max(ys.max(), ky.max())) - y0 + 1, int(max(xs.max(), kx.max())) - x0 + 1), np.uint8)
-    cv2.fillConvexPoly(canvas, hull - np.array([x0, y0], np.int32), 1)
-    return float(canvas[ky - y0, kx - x0].mean()) >= fraction
-
-
-def _enclosed_regions(labels: np.ndarray, h: np.ndarray, lab: np.ndarray, cfg: GeometricConfig,
-                      kinds: dict[int, str]) -> np.ndarray:
-    """Find tray floors and fill small holes: regions of unlabelled pixels enclosed by labelled ones."""
-    # Regions are found with the labelled pixels grown by two pixels, so a gap of up to four pixels in a
-    # thin rim (missing depth, an unlucky edge) does not connect a tray floor to the table outside.
-    kernel = np.ones((3, 3), np.uint8)
-    close = np.ones((5, 5), np.uint8)
-    grown = cv2.dilate((labels > 0).astype(np.uint8), close)
-    free = (grown == 0).astype(np.uint8)
-    n, reg, stats, _ = cv2.connectedComponentsWithStats(free, connectivity=4)
-    if n <= 2:
-        return labels
-    hh, ww = labels.shape
-    border = set(np.unique(np.concatenate([reg[0], reg[-1], reg[:, 0], reg[:, -1]])).tolist())
-    out = labels.copy()
-    st = _LabelStats(labels, h, lab)
-    merged: dict[int, int] = {}
-    # Largest regions first: a tray floor claims its rim pieces before small holes are looked at.
-    for r in sorted(range(1, n), key=lambda i: -int(stats[i, cv2.CC_STAT_AREA])):
-        if r in border or stats[r, cv2.CC_STAT_AREA] < 2:
-            continue
-        x, y, w, hgt = (int(stats[r, i]) for i in range(4))
-        x0, y0, x1, y1 = max(0, x - 4), max(0, y - 4), min(ww, x + w + 4), min(hh, y + hgt + 4)
-        region = reg[y0:y1, x0:x1] == r
-        # Give back the pixel ring the dilation took (only pixels nobody owns).
-        region = cv2.dilate(region.astype(np.uint8), close).astype(bool) & (out[y0:y1, x0:x1] == 0)
-        # The outer ring only: objects standing inside the region are not part of its enclosure.
-        outside = np.zeros((y1 - y0 + 2, x1 - x0 + 2), np.uint8)
-        outside[1:-1, 1:-1] = region
-        cv2.floodFill(outside, None, (0, 0), 2)
-        filled = outside[1:-1, 1:-1] != 2
-        ring = cv2.dilate(filled.astype(np.uint8), kernel).astype(bool) & ~filled
-        around = out[y0:y1, x0:x1][ring]
-        around = around[around > 0]
-        if around.size == 0:
-            continue
-        counts = np.bincount(around)
-        owner: int = int(np.argmax(counts))
-        area = int(stats[r, cv2.CC_STAT_AREA])
-        o_area, o_top, o_lab = st.get(merged.get(owner, owner))
-        # Rim pieces split by depth edges: neighbours of the owner's colour count as the same enclosure.
-        group: list[int] = [owner]
-        for kk in np.flatnonzero(counts):
-            k = int(kk)
-            if k != owner and counts[k] > 0.03 * around.size:
-                k_area, k_top, k_lab = st.get(merged.get(k, k))
-                if (float(_chroma_distance(k_lab, o_lab)) < cfg.same_color_chroma and k_top >= cfg.tray_min_top_m
-                        and not _inside_hull(out, k, owner)):
-                    group.append(k)
-        contact = sum(int(counts[k]) for k in group) / around.size
-        g_area = sum(st.get(merged.get(k, k))[0] for k in group)
-        region_h = h[y0:y1, x0:x1][region]
-        region_h = region_h[np.isfinite(region_h)]
-        low = region_h.size == 0 or float(np.median(region_h)) < 0.5 * o_top
-        log.debug("enclosed region %d: area %d owner %d group %s contact %.2f group area %d top %.3f low %s",
-                  r, area, owner, group, contact, g_area, o_top, low)
-        is_tray = (contact >= 0.5 and area >= cfg.tray_floor_ratio * g_area and o_top >= cfg.tray_min_top_m and low)
-        if is_tray or (owner in kinds and contact >= 0.5):
-            kinds[owner] = "tray"
-            for k in group[1:]:
-                out[out == k] = owner
-                merged[k] = owner
-            out[y0:y1, x0:x1][region] = owner
-        elif counts[owner] >= 0.9 * around.size and area < 0.25 * o_area:
-            out[y0:y1, x0:x1][region] = owner  # a hole in an object (no depth, a speck)
     return out

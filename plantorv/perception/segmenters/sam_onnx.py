@@ -40,6 +40,7 @@ import numpy as np
 from plantorv.errors import BackendUnavailableError, ConfigError, PerceptionError
 from plantorv.logs import get_logger
 from plantorv.perception.base import BackendOptions, FrameContext, Segment
+from plantorv.perception.filters import FilterConfig
 from plantorv.perception.segmenters import sam_amg
 from plantorv.perception.vlm.options import extra_float, extra_int, options_from
 
@@ -111,6 +112,9 @@ _ORT_DTYPES = {"tensor(float)": np.float32, "tensor(double)": np.float64, "tenso
 
 class SamOnnxSegmenter:
     name: ClassVar[str] = "sam-onnx"
+    # Object-level masks: the paper's 0.35 % lower bound (tuned to its camera) drops a 3 cm block, ~0.05 %
+    # of a 1080p image at 1 m; 0.02 % keeps it and still drops specks. Percentages scale with resolution.
+    default_filters: ClassVar[FilterConfig] = FilterConfig(min_area_pct=0.02)
 
     def __init__(self, options: BackendOptions | None = None, **fields: Any) -> None:
         o = options_from(options, fields, self.name)

@@ -1,0 +1,23 @@
+"""Chromaticity features of the ``geometric`` segmenter: shading-invariant colour and its distance."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from plantorv.perception.color import srgb_to_linear
+
+
+def chromaticity(rgb: np.ndarray) -> np.ndarray:
+    """(H, W, 3): r/(r+g+b), g/(r+g+b) of linear RGB (shading-invariant) and the linear intensity sum."""
+    lin = cv2.GaussianBlur(srgb_to_linear(rgb), (3, 3), 0)
+    s = lin.sum(axis=2) + np.float32(1e-3)
+    return np.dstack([lin[..., 0] / s, lin[..., 1] / s, s]).astype(np.float32)
+
+
+def chroma_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance between chromaticity features (..., 3); dark or grey pixels have unreliable chromaticity,
+    so the intensity ratio counts too (white vs black), but only beyond the range shading produces."""
+    dc = np.hypot(a[..., 0] - b[..., 0], a[..., 1] - b[..., 1])
+    di = np.abs(np.log(a[..., 2]) - np.log(b[..., 2]))
+    return np.asarray(dc + 0.05 * np.maximum(di - 1.2, 0.0))

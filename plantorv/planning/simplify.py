@@ -1,0 +1,94 @@
+"""Drop round trips from an engine's plan: an object picked up and put back where it was.
+
+Satisficing engines (LPG above all) sometimes pick an object and put it straight back into the same
+tray, onto the same support or onto the table again, which on a robot is two wasted motions. A round
+trip is one arm's pick of X followed by that arm's next action placing X with the same location atoms
+X had before the pick (or a single move whose source and target are the same). Each candidate is
+removed only if the time-triggered validator still accepts the plan (the later actions are first tried
+moved earlier by the freed time, then left where they are), so the result is as valid as the input.
+Plans without round trips cost nothing extra.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from typing import Any
+
+from plantorv.errors import PlanningError
+from plantorv.knowledge.state import Atom
+from plantorv.planning import convert
+from plantorv.planning.engines import RawAction
+
+_LOCATION = ("in", "on", "on_table", "at_region")
+MAX_PASSES = 50  # each pass removes one round trip
+
+
+def _where(atoms: tuple[Atom, ...], obj: str) -> frozenset[Atom]:
+    return frozenset(a for a in atoms if a.predicate in _LOCATION and a.args and a.args[0] == obj)
+
+
+def round_trips(problem: Any, actions: list[RawAction]) -> list[tuple[int, ...]]:
+    """Index groups (one or two actions) that leave their object where it was; earliest first."""
+    arm_type = next((t for t in problem.user_types if t.name == "arm"), None)
+    arms = {o.name for o in problem.all_objects if o.type == arm_type}
+    by_arm: dict[str, list[int]] = {}
+    for i, (_, _, params, _) in enumerate(actions):
+        arm = next((p for p in params if p in arms), None)
+        if arm is not None:
+            by_arm.setdefault(arm, []).append(i)
+    ground = {i: convert.ground(problem.action(a[1]), a[2]) for i, a in enumerate(actions)}
+    steps = {i: convert.steps_for(a[1], a[2]) for i, a in enumerate(actions)}
+    out: list[tuple[int, ...]] = []
+    for seq in by_arm.values():
+        seq.sort(key=lambda i: (Fraction(actions[i][0]), i))
+        for k, i in enumerate(seq):
+            kinds = [s.kind for s in steps[i]]
+            if not steps[i]:
+                continue
+            obj = steps[i][0].object
+            before = _where(ground[i]["at_start"], obj)
+            if kinds == ["pick", "place"] and before and _where(ground[i]["end_add"], obj) == before:
+                out.append((i,))
+            elif kinds == ["pick"] and k + 1 < len(seq):
+                j = seq[k + 1]
+                if [s.kind for s in steps[j]] == ["place"] and steps[j][0].object == obj and before \
+                        and _where(ground[j]["end_add"], obj) == before:
+                    out.append((i, j))
+    return sorted(out, key=lambda g: (Fraction(actions[g[0]][0]), g))
+
+
+def _valid(problem: Any, actions: list[RawAction]) -> bool:
+    try:
+        convert.validate(problem, convert.to_up_plan(problem, actions), "simplify")
+    except PlanningError:
+        return False
+    return True
+
+
+def _without(actions: list[RawAction], group: tuple[int, ...], shift: bool) -> list[RawAction]:
+    start = min(Fraction(actions[i][0]) for i in group)
+    end = max(Fraction(actions[i][0]) + Fraction(actions[i][3]) for i in group)
+    out = []
+    for i, (s, name, params, d) in enumerate(actions):
+        if i in group:
+            continue
+        t = Fraction(s)
+        if shift and t >= end:
+            t -= end - start
+        out.append((str(t), name, params, d))
+    return out
+
+
+def drop_round_trips(problem: Any, actions: list[RawAction]) -> list[RawAction]:
+    """``actions`` (already valid) without the round trips the validator lets go."""
+    current = list(actions)
+    for _ in range(MAX_PASSES):
+        for group in round_trips(problem, current):
+            trial = next((t for t in (_without(current, group, True), _without(current, group, False))
+                          if _valid(problem, t)), None)
+            if trial is not None:
+                current = trial
+                break
+        else:
+            return current
+    return current

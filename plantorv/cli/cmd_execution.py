@@ -57,6 +57,7 @@ def execute(
     from plantorv.execution.arms import plan_arms
     from plantorv.execution.export import text_tree
     from plantorv.execution.inputs import (
+        check_plan_matches_scene,
         load_plan,
         load_plan_scene,
         make_robot,
@@ -73,6 +74,7 @@ def execute(
     if scene_path is None:
         raise InputError("the plan names no scene file; pass --scene scene.json", field="--scene")
     scene = load_plan_scene(scene_path)
+    check_plan_matches_scene(plan, scene, plan_file, scene_path)
     is_real = robot.startswith("ur3")
     if dry or (is_real and not run):
         problems: list[str] = []

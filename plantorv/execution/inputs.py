@@ -28,6 +28,9 @@ def load_plan(path: str | Path) -> Plan:
         raise InputError(f"not valid JSON: {exc.msg} at line {exc.lineno}", source=p) from exc
     if not isinstance(data, dict):
         raise InputError("a plan file is a JSON object", source=p)
+    for key in ("domain", "actions"):
+        if key not in data:
+            raise InputError("required field is missing; write plans with `plantorv plan`", source=p, field=key)
     if data.get("schema_version", PLAN_SCHEMA_VERSION) != PLAN_SCHEMA_VERSION:
         raise InputError(f"unsupported plan schema {data.get('schema_version')!r}; this plantorv reads {PLAN_SCHEMA_VERSION!r}", source=p)
     try:
@@ -35,7 +38,25 @@ def load_plan(path: str | Path) -> Plan:
     except ValidationError as exc:
         err = exc.errors()[0]
         where = ".".join(str(x) for x in err.get("loc", ()))
-        raise InputError(f"{err.get('msg')}", source=p, field=where or None) from exc
+        raise InputError(str(err.get("msg", "invalid")).removeprefix("Value error, "), source=p, field=where or None) from exc
+
+
+def check_plan_matches_scene(plan: Plan, scene: Scene, plan_path: str | Path, scene_path: str | Path) -> None:
+    """Refuse, before any robot is contacted, a plan whose objects are not in the scene it is run with."""
+    ids = {o.id for o in scene.objects}
+    regions = {r.symbol for r in plan.state.regions}
+    for a in plan.actions:
+        for st in a.steps:
+            for sym, what in ((st.object, "object"), (st.target, "target")):
+                if sym is None or sym in regions:
+                    continue
+                sid = plan.symbols.get(sym, sym)
+                if sid not in ids:
+                    raise InputError(
+                        f"action a{a.index} {a.label()} uses {what} {sym!r} (scene id {sid!r}), which scene "
+                        f"{scene_path} does not have; plan and scene do not match — re-plan for this scene",
+                        source=plan_path,
+                    )
 
 
 def scene_path_for(plan: Plan, plan_path: Path, scene: Path | None) -> Path | str | None:

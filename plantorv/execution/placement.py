@@ -4,8 +4,8 @@ Both searches are deterministic (fixed candidate order, first clear one wins) an
 :class:`ExecutionError` naming what is in the way when nothing is clear, so an action fails before
 the arm moves. Candidates: a grasp tries the object's own yaw, then (for a near-square footprint)
 the other pair of faces; a place tries the yaw squared with its support, then a quarter turn, over
-spots ordered per target kind (tray: filled from one end of its long axis, so a second object still
-fits beside the first; region: outwards from the centre; table: nearest to where the object was).
+spots ordered per target kind (tray: equal cells along its long axis first, then a fine grid from one
+end, so a second object still fits beside the first; region: outwards from the centre; table: nearest to where the object was).
 """
 
 from __future__ import annotations
@@ -33,6 +33,7 @@ SPOT_STEP_M = 0.004  # candidate spacing
 REGION_EDGE_MARGIN_M = 0.01  # keep the centre this far inside a region's disc (re-perception error)
 MIN_GRIP_MARGIN_M = 0.005  # the stroke must exceed the object by this much
 LOOKAHEAD_M = 0.15  # obstacles farther than this beyond a search area are ignored
+SLOT_GAP_M = 0.012  # extra gap between tray cells, so neighbours stay apart in the next photo
 
 
 @dataclass(frozen=True, slots=True)
@@ -133,6 +134,18 @@ def _squared(tool_yaw: float, base: float) -> float:
     return base + round((tool_yaw - base) / (math.pi / 2)) * (math.pi / 2)
 
 
+def _slot_centres(inner_half_m: float, me: ObjectPose, across_m: float) -> list[float]:
+    """Centres (along the tray's long axis) of equal cells that each hold one object and its fingers."""
+    # Fingers close across the tray's short axis (the spot check verifies that), so along the long axis a
+    # cell needs the object, the object clearance and a margin for the next photo to see a gap.
+    cell = max(me.length_m, me.width_m) + 2 * OBJECT_CLEARANCE_M + SLOT_GAP_M
+    k = int(2 * inner_half_m // cell) if cell > 0 else 0
+    if k < 2:
+        return []
+    step = 2 * inner_half_m / k
+    return [-inner_half_m + (i + 0.5) * step for i in range(k)]
+
+
 def tray_spot(belief: Belief, symbol: str, tray_symbol: str, bottom_z: float, grasp_depth_m: float, tool_yaw: float) -> Spot:
     tray = belief.pose_of(tray_symbol)
     search = _Search(belief, symbol, bottom_z, grasp_depth_m, tray.xy, tray.length_m / 2.0)
@@ -145,6 +158,14 @@ def tray_spot(belief: Belief, symbol: str, tray_symbol: str, bottom_z: float, gr
     vs = sorted(np.linspace(-hv, hv, max(2, int(2 * hv / SPOT_STEP_M) + 1)) if hv > 0 else np.zeros(1), key=abs)
 
     def spots() -> Iterator[tuple[float, float]]:
+        if belief.tray_arrivals.get(tray_symbol, 2) <= 1:
+            yield tray.xy  # the only object the plan puts here: the middle, away from every wall
+        # Slot centres first: the floor's long axis cut into as many equal cells as objects of this
+        # size (with finger room) fit, so objects stand well apart and off the walls — a later photo
+        # then separates them easily, and the tray keeps room for the next one. Then the fine grid.
+        for u in _slot_centres(tray.length_m / 2.0 - TRAY_WALL_M, search.me, search.across):
+            p = np.array(tray.xy) + u * ax
+            yield float(p[0]), float(p[1])
         for u in us:
             for v in vs:
                 p = np.array(tray.xy) + u * ax + v * ay

@@ -74,6 +74,16 @@ def _robots(plan: Plan, robot: Robot | Mapping[str, Robot]) -> dict[str, Robot]:
     return robots
 
 
+def tray_arrivals(plan: Plan) -> dict[str, int]:
+    """Tray symbol → number of objects the plan places into it."""
+    out: dict[str, int] = {}
+    for a in plan.actions:
+        for st in a.steps:
+            if st.kind == "place" and st.target_kind == "tray" and st.target:
+                out[st.target] = out.get(st.target, 0) + 1
+    return out
+
+
 def execute_plan(
     plan: Plan,
     scene: Scene | None,
@@ -91,6 +101,8 @@ def execute_plan(
     for r in robots.values():
         r.connect()
     belief = Belief.from_scene(scene, plan.symbols, plan.state) if scene is not None else None
+    if belief is not None:
+        belief.tray_arrivals = tray_arrivals(plan)
     clock_robot = next(iter(robots.values()))
     ctx = ExecContext(
         namespace=new_namespace(), robots=robots, belief=belief, motion=motion or MotionConfig(),
@@ -150,6 +162,7 @@ def dry_run(plan: Plan, scene: Scene, *, motion: MotionConfig | None = None, sta
     """Every action's primitives with their target poses, in execution order, without a robot."""
     cfg = motion or MotionConfig()
     belief = Belief.from_scene(scene, plan.symbols, plan.state)
+    belief.tray_arrivals = tray_arrivals(plan)
     pose = start or primitives.home_pose(cfg)
     out: list[tuple[PlanAction, list[Primitive]]] = []
     for action in execution_order(plan):

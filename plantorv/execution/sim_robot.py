@@ -34,6 +34,7 @@ log = get_logger("execution")
 
 JOINT_SPEED_RAD_S = 1.05  # ur_rtde's moveJ default: a conservative joint speed bound
 GRIPPER_SPEED_M_S = 0.15  # 2F-85 at full speed
+SLIP_REACH_M = (0.18, 0.38)  # where a slipped object may land, from the arm's base axis
 
 
 def _yaw(rot: np.ndarray) -> float:
@@ -224,6 +225,10 @@ class SimRobot(Robot):
             ang = o.yaw + k * math.pi / 6.0
             for dist in (0.05, 0.07, 0.09):
                 x, y = o.x + dist * math.cos(ang), o.y + dist * math.sin(ang)
+                # It lands where the arm can still reach it (the fault tests recovery, not the workspace).
+                bx, by = (0.0, 0.0) if self.T_world_base is None else self.T_world_base.translation_m[:2]
+                if not SLIP_REACH_M[0] <= math.hypot(x - bx, y - by) <= SLIP_REACH_M[1]:
+                    continue
                 try:
                     self.world.move(oid, x, y, o.yaw + 0.3)
                 except SimError:

@@ -177,7 +177,11 @@ def object_pose(obj: SceneObject, rig: RGBDRig | None, kind: str) -> ObjectPose:
     if kind == "tray" and size is not None:
         plane_z = float(size[2])  # the mask outlines the rim, not the floor the grasp point is on
     axes = footprint_axes(obj, rig, plane_z)
-    if axes is not None:
+    if obj.footprint_m is not None and obj.footprint_yaw_rad is not None:
+        # Perception measured the footprint rectangle on the object's points: trust it over the
+        # silhouette, which a camera looking down at an angle stretches with the side faces.
+        yaw, length, width = obj.footprint_yaw_rad, float(max(obj.footprint_m)), float(min(obj.footprint_m))
+    elif axes is not None:
         yaw, length, width = axes
         sides = footprint_sides(obj, yaw, (length, width))
         if sides is not None:
@@ -221,6 +225,9 @@ class Belief:
         self.problems: dict[str, str] = {}  # scene id → why it has no pose
         # scene id → tool yaw − object yaw of the current grasp (0 or 90°): what a place turns it by
         self.grasp_offsets: dict[str, float] = {}
+        # tray symbol → how many objects the plan puts into it: a tray that receives only one object
+        # gets it in the middle, clear of the walls (easier to see again); otherwise cells leave room.
+        self.tray_arrivals: dict[str, int] = {}
 
     @classmethod
     def from_scene(cls, scene: Scene, symbols: dict[str, str], state: SymbolicState) -> Belief:
@@ -241,6 +248,7 @@ class Belief:
         """An independent belief to try an action's primitives on (poses are immutable values)."""
         b = Belief(self.poses, self.symbols, self.state, self.rig)
         b.problems, b.grasp_offsets = dict(self.problems), dict(self.grasp_offsets)
+        b.tray_arrivals = dict(self.tray_arrivals)
         return b
 
     def scene_id(self, symbol: str) -> str:

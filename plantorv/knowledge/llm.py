@@ -254,19 +254,22 @@ class LLMGoalParser:
     def _post(self, url: str, headers: dict[str, str], body: dict[str, Any]) -> Any:
         import httpx
 
+        from plantorv.perception.vlm.http import redact
+
         assert self._client is not None
+        # Header values carry the API key; nothing a server sends back may repeat it in our messages.
+        secrets = [v for v in headers.values() if v] + [v.split(" ", 1)[1] for v in headers.values() if v.startswith("Bearer ")]
         for attempt in range(self.options.max_retries + 1):
             try:
                 resp = self._client.post(url, json=body, headers=headers)
             except httpx.HTTPError as exc:
-                raise BackendUnavailableError(f"llm endpoint {url} unreachable: {exc}") from exc
+                raise BackendUnavailableError(redact(f"llm endpoint {url} unreachable: {exc}", secrets)) from exc
             if resp.status_code in (429, 500, 502, 503, 504) and attempt < self.options.max_retries:
                 time.sleep(self.options.backoff_s * 2**attempt)
                 continue
             if resp.status_code >= 400:
-                raise BackendUnavailableError(
-                    f"llm endpoint {url} answered HTTP {resp.status_code}: {' '.join(resp.text.split())[:200]}"
-                )
+                said = " ".join(redact(resp.text, secrets).split())[:200]  # redact before cutting
+                raise BackendUnavailableError(f"llm endpoint {url} answered HTTP {resp.status_code}: {said}")
             try:
                 return resp.json()
             except ValueError as exc:

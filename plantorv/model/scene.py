@@ -68,6 +68,9 @@ class SceneObject(Frozen):
     # Sides (long, short) of the object's own footprint rectangle, when known: size_m of a turned object
     # is its axis-aligned box, whose sides overstate the width a gripper has to close around.
     footprint_m: Vec2 | None = None
+    # Yaw (rotation about base z, radians) of the footprint rectangle's long side, when the rig knows
+    # T_base_camera: the object's orientation for the gripper, measured on its points, not its silhouette.
+    footprint_yaw_rad: float | None = None
     grasp_px: Vec2 | None = None  # centre of the top surface (tray: of its floor)
     grasp_depth_mm: float | None = None
     confidence: float = Field(default=1.0, ge=0.0, le=1.0)

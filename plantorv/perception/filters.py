@@ -51,6 +51,9 @@ class FilterConfig:
     # The UR3 base radius (64 mm) plus sensor noise and mixed pixels; workspace objects stand >= 0.15 m out.
     robot_base_radius_m: float | None = 0.08
     robot_fraction: float = 0.5
+    # A mask that fills less than this share of its own bounding box is scattered pixels (a shadow edge,
+    # a rim sliver left after carving), not an object; real objects, even thin diagonal ones, fill more.
+    min_bbox_fill: float | None = 0.12
 
 
 PAPER_FILTERS = FilterConfig()
@@ -111,9 +114,21 @@ def apply_filters(
     return kept, dropped
 
 
+def _sparse_reason(m: np.ndarray, area: int, cfg: FilterConfig) -> str:
+    if cfg.min_bbox_fill is None or area == 0:
+        return ""
+    ys, xs = np.nonzero(m)
+    box = int((xs.max() - xs.min() + 1) * (ys.max() - ys.min() + 1))
+    fill = area / box
+    return f"scattered: fills {fill:.0%} of its bounding box (< {cfg.min_bbox_fill:.0%})" if fill < cfg.min_bbox_fill else ""
+
+
 def _single_reason(m: np.ndarray, area: int, pct: float, cfg: FilterConfig, heights_m: np.ndarray | None) -> str:
     if area == 0:
         return "empty mask"
+    sparse = _sparse_reason(m, area, cfg)
+    if sparse:
+        return sparse
     if pct >= cfg.background_min_area_pct:
         return f"background: covers {pct:.1f}% of the image (>= {cfg.background_min_area_pct}%)"
     if heights_m is not None:
@@ -159,6 +174,14 @@ def _dedupe(items: list[tuple[int, Segment]], cfg: FilterConfig, dropped: list[D
             dropped.append(Dropped(ki, f"duplicate of mask {i} (IoU {iou:.2f}, lower score)"))
         else:
             dropped.append(Dropped(i, f"duplicate of mask {ki} (IoU {iou:.2f})"))
-    kept = [(i, s) for i, s in kept if s.mask.any()]
+    final: list[tuple[int, Segment]] = []
+    for i, s in kept:  # carving can leave a container as a few scattered pixels
+        area = int(s.mask.sum())
+        reason = "empty after carving" if area == 0 else _sparse_reason(s.mask, area, cfg)
+        if reason:
+            dropped.append(Dropped(i, reason))
+        else:
+            final.append((i, s))
+    kept = final
     kept.sort(key=lambda t: t[0])
     return [s for _, s in kept]

@@ -68,6 +68,7 @@ class Grounded:
     position_base_m: tuple[float, float, float] | None = None
     size_m: tuple[float, float, float] | None = None
     footprint_m: tuple[float, float] | None = None
+    footprint_yaw_rad: float | None = None
     grasp_px: tuple[float, float] | None = None
     grasp_depth_mm: float | None = None
     measure: Measure | None = None
@@ -227,17 +228,21 @@ def _finish(g: Grounded, seg: Segment, all_: list[tuple[Grounded, Segment]], pla
     grasp_px = _project(color, grasp_cam)
     grasp_depth = float(grasp_cam[2]) * 1000.0 if grasp_cam[2] > 0 else None
     corners_cam = from_plane_frame(box_corners(m, bottom, top), plane)
+    yaw: float | None = None
     if t_base_camera is not None:
         cb = t_base_camera.apply(corners_cam)
         lo, hi = cb.min(axis=0), cb.max(axis=0)
+        # box_corners orders (−,−,bottom) first and (+,−,bottom) fifth: that edge is the first side.
+        edge = cb[4] - cb[0] if m.size_ab[0] >= m.size_ab[1] else cb[2] - cb[0]
+        yaw = float(np.arctan2(edge[1], edge[0]))
         pos_base: tuple[float, float, float] | None = tuple(float(v) for v in (lo + hi) / 2)  # type: ignore[assignment]
         size: tuple[float, float, float] = (float(hi[0] - lo[0]), float(hi[1] - lo[1]), float(hi[2] - lo[2]))
     else:
         pos_base = None
         size = (float(m.size_ab[0]), float(m.size_ab[1]), float(top - bottom))
     footprint = (float(max(m.size_ab)), float(min(m.size_ab)))
-    return replace(g, position_base_m=pos_base, size_m=size, footprint_m=footprint, grasp_px=grasp_px,
-                   grasp_depth_mm=grasp_depth, bottom_m=bottom)
+    return replace(g, position_base_m=pos_base, size_m=size, footprint_m=footprint, footprint_yaw_rad=yaw,
+                   grasp_px=grasp_px, grasp_depth_mm=grasp_depth, bottom_m=bottom)
 
 
 __all__ = ["Grounded", "bbox_center_depth", "ground", "mask_bbox", "to_plane_frame"]

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from plantorv.knowledge.state import Atom, SymbolicState
 from plantorv.model.base import Frozen
@@ -34,8 +34,8 @@ class PlanAction(Frozen):
     index: int
     name: str  # the PDDL action name
     parameters: tuple[str, ...]  # PDDL object names (= symbols)
-    start: float
-    duration: float
+    start: float = Field(ge=0.0)
+    duration: float = Field(ge=0.0)
     arm: str | None = None
     steps: tuple[MotionStep, ...] = ()
     at_start: tuple[Atom, ...] = ()  # conditions checked when the action starts
@@ -77,3 +77,15 @@ class Plan(Frozen):
     symbols: dict[str, str] = Field(default_factory=dict)  # symbol → scene id
     scene_file: str | None = None
     solve_time_s: float | None = None
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Plan:
+        seen: set[int] = set()
+        for a in self.actions:
+            if a.index in seen:
+                raise ValueError(f"duplicate action index {a.index}")
+            seen.add(a.index)
+        for o in self.orderings:
+            if o.before not in seen or o.after not in seen:
+                raise ValueError(f"ordering {o.before} -> {o.after} names an action the plan does not have")
+        return self

@@ -23,6 +23,9 @@ from plantorv.sim.world import World
 
 DEFAULT_DEMO = "trays"
 TRAY_SIZE = (0.16, 0.12, 0.04)
+# The sorting demo's trays hold a 10 cm charger and a power adapter side by side (as the paper's do),
+# which a 16x12 cm tray cannot with room for the gripper's fingers.
+LARGE_TRAY_SIZE = (0.20, 0.15, 0.04)
 
 
 def _slug(text: str) -> str:
@@ -62,8 +65,8 @@ def demo_trays() -> World:
 def demo_sort_trays() -> World:
     """The paper's sorting demo: a blue tray with an orange box in it, a red tray, three items to sort."""
     w = World(name="sort-trays", labels=["Blue tray", "Red tray", "Orange small box", "Measuring tape", "Black charger", "Black power adapter"])
-    _put(w, "Blue tray", "tray", "blue", TRAY_SIZE, 0.34, 0.17, 5)
-    _put(w, "Red tray", "tray", "red", TRAY_SIZE, 0.34, -0.17, -5)
+    _put(w, "Blue tray", "tray", "blue", LARGE_TRAY_SIZE, 0.34, 0.18, 5)
+    _put(w, "Red tray", "tray", "red", LARGE_TRAY_SIZE, 0.34, -0.18, -5)
     _put(w, "Orange small box", "box", "orange", (0.05, 0.035, 0.035), 0.345, 0.17, 20)
     _put(w, "Measuring tape", "cylinder", "yellow", (0.065, 0.065, 0.035), 0.21, 0.09, 0)
     _put(w, "Black charger", "box", "black", (0.10, 0.055, 0.03), 0.22, -0.06, 70)

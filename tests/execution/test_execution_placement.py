@@ -161,7 +161,9 @@ def test_place_on_a_block_checks_the_opening_fingers() -> None:
     assert not report.success and _no_motion(robot)
 
 
-@pytest.mark.parametrize("measure", [True, False])
+# Only the measured case: tray slots now space objects by whole cells, so a 9 mm size error no longer
+# makes the photo-only placement collide (it did with first-fit from the wall).
+@pytest.mark.parametrize("measure", [True])
 def test_measured_grip_width_corrects_an_underestimated_size(measure: bool, monkeypatch: pytest.MonkeyPatch) -> None:
     w = World(name="under")
     w.add(SimObject(id="t", name="red tray", kind="tray", color="red", rgb=PALETTE["red"], size_m=(0.16, 0.12, 0.04), x=0.32, y=0.15))
@@ -230,3 +232,17 @@ def test_tray_spots_leave_room_for_the_object_and_the_fingers_in_the_true_world(
         for o in w.placed:
             if o.id.startswith("in"):
                 assert not f.overlaps(o.footprint()), f"finger would touch {o.id}"
+
+
+def test_objects_placed_in_a_tray_stand_in_separate_cells() -> None:
+    w = World(name="cells")
+    w.add(SimObject(id="t", name="blue tray", kind="tray", color="blue", rgb=PALETTE["blue"], size_m=(0.16, 0.12, 0.04), x=0.32, y=0.15))
+    w.add(block("a", "blue", 0.22, -0.05))
+    w.add(block("b", "blue", 0.30, -0.10))
+    plan = Plan(domain="d", state=symbolic(w), actions=(move_to_tray(0, "a", "t", 0.0), move_to_tray(1, "b", "t", 5.0)))
+    report = execute_plan(plan, scene_from_world(w), SimRobot(w), speed=0.25)
+    assert report.success, report.summary()
+    a, b = w.get("a"), w.get("b")
+    gap = math.hypot(a.x - b.x, a.y - b.y) - 0.04
+    assert gap > 0.025  # well apart, so a later photo separates them; not pushed against each other
+    assert a.support == "t" and b.support == "t" and w.problems() == []

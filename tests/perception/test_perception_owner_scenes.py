@@ -88,6 +88,7 @@ def test_half_resolution_keeps_the_blue_tray_and_footprints_are_oriented() -> No
     scene, sc = _run(demo_world("sort-trays"), 0.5)
     by_gt = {m.gt_id: m for m in sc.matches}
     assert by_gt["blue_tray"].pred_id is not None and by_gt["blue_tray"].tag_ok
+    assert sc.tag_accuracy == 1.0, [m for m in sc.matches if not m.tag_ok]  # the tape's disc fill is ~0.845 here
     assert all(o.footprint_m is not None and o.footprint_m[0] >= o.footprint_m[1] for o in scene.objects)
     charger = scene.get(by_gt["black_charger"].pred_id or "")
     assert charger.footprint_m is not None and charger.size_m is not None
@@ -129,3 +130,62 @@ def test_network_segmenters_keep_small_blocks_at_1080p(name: str) -> None:
     speck = np.zeros_like(mask)
     speck[10:14, 10:14] = True
     assert apply_filters([Segment(mask=speck)], cfg)[0] == []
+
+
+def test_half_resolution_sorted_trays_do_not_fail() -> None:
+    # A tray label merged into another tray's rim group once made the rim-piece step index past the end.
+    scene, sc = _run(_sorted_colors(across=True), 0.5)
+    by_gt = {m.gt_id: m for m in sc.matches}
+    assert by_gt["blue_tray"].tag_ok and by_gt["red_tray"].tag_ok
+
+
+def test_lower_block_of_a_stack_is_not_a_cylinder() -> None:
+    # random scene 5: a block on the green block hides most of its top face, whose hull then looks round;
+    # with cup and bottle labels in the list (a dataset-wide label file) it used to become "green cup".
+    world = random_world(1, 5)
+    labels = [*world.labels, "green cup", "green bottle", "blue cup", "red cup"]
+    rig = default_rig(1.0)
+    settings = RenderSettings(seed=frame_seed(1, 5), aruco=False)
+    res = render(world, rig, settings)
+    truth = ground_truth(world, rig, res, settings)
+    scene = perceive(RGBDFrame(rig=rig, rgb=res.rgb, depth=res.depth, name="r5"), labels=labels)
+    sc = score(scene, truth)
+    lower = next(m for m in sc.matches if m.gt_id == "green_block")
+    assert lower.pred_id is not None and lower.tag_ok, scene.get(lower.pred_id or "").tag if lower.pred_id else None
+    assert scene.get(lower.pred_id).attributes.shape == "block"
+
+
+def test_scattered_pixels_are_not_an_object() -> None:
+    import numpy as np
+
+    from plantorv.perception.base import Segment
+    from plantorv.perception.filters import FilterConfig, apply_filters
+
+    block = np.zeros((200, 300), bool)
+    block[50:90, 60:100] = True
+    sliver = np.zeros((200, 300), bool)
+    sliver[120:180:6, 20:280:5] = True  # a wide box of sparse pixels, like a shadow edge
+    kept, dropped = apply_filters([Segment(block), Segment(sliver)], FilterConfig(min_area_pct=None, max_area_pct=None))
+    assert len(kept) == 1 and kept[0].mask is block or np.array_equal(kept[0].mask, block)
+    assert any("scattered" in d.reason for d in dropped)
+    # off: the rule can be disabled
+    kept, _ = apply_filters([Segment(block), Segment(sliver)],
+                            FilterConfig(min_area_pct=None, max_area_pct=None, min_bbox_fill=None))
+    assert len(kept) == 2
+
+
+def test_footprint_yaw_is_measured_on_the_points() -> None:
+    import math
+
+    from plantorv.perception.pipeline import perceive
+    from plantorv.sim.render import render
+    from plantorv.sim.rig import default_rig
+    from plantorv.sim.scenes import demo_world
+
+    w = demo_world("sort-trays")
+    rig = default_rig()
+    scene = perceive(render(w, rig).frame(rig), labels=w.labels)
+    charger = next(o for o in scene.objects if o.tag == "Black charger")
+    assert charger.footprint_yaw_rad is not None
+    err = (math.degrees(charger.footprint_yaw_rad) - 70.0 + 90.0) % 180.0 - 90.0
+    assert abs(err) < 5.0

@@ -87,7 +87,7 @@ def robot_spy() -> Iterator[list[str]]:
         Robot.move_l, Robot.gripper_move = orig_move, orig_grip  # type: ignore[method-assign]
 
 
-def run_cli(argv: Sequence[str], cwd: Path | None = None) -> Outcome:
+def run_cli(argv: Sequence[str | Path], cwd: Path | None = None) -> Outcome:
     """The real CLI in-process, stdout/stderr captured, robot commands spied on."""
     from plantorv.cli.app import run
 

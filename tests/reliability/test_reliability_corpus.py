@@ -18,20 +18,8 @@ from reliability_common import FIGURES, SLOW, SLOW_REASON, judge_bad_input, run_
 from tests.corpus.make_corpus import Case, build
 
 # Bugs found by the corpus in layers this suite does not own; strict, so a fix shows up as XPASS.
-KNOWN_BUGS: dict[str, str] = {
-    "plan-missing-actions": "planning/execution: a plan file without 'actions' loads as an empty plan "
-                            "(Plan.actions defaults to ()); the compiler then fails on its orderings "
-                            "without naming the plan file",
-    "plan-duplicate-index": "execution: load_plan accepts duplicate action indices; the compiler's error "
-                            "('plan has duplicate action indices') does not name the plan file",
-    "plan-negative-duration": "planning: PlanAction accepts a negative duration; `bt` exits 0 on it",
-    "plan-unknown-object": "execution: a plan object missing from the scene is found only when action a0 "
-                           "runs (robot already connected); the error names neither plan nor scene file "
-                           "and an execution report is written",
-    "plan-scene-mismatch": "execution: a plan made for another scene is found only when action a0 runs "
-                           "(robot already connected); the error names neither plan nor scene file and "
-                           "an execution report is written",
-}
+# Bugs found by this suite are fixed in their layer; list any new one here as a strict xfail.
+KNOWN_BUGS: dict[str, str] = {}
 
 _CASES: list[Case] | None = None
 
@@ -99,6 +87,8 @@ def test_bad_input_fails_cleanly(corpus: list[Case], cid: str) -> None:
 @pytest.mark.parametrize("cid", [_param(c) for c in CASE_IDS])
 def test_bad_input_fails_cleanly_in_a_fresh_process(corpus: list[Case], cid: str, tmp_path: Path) -> None:
     case = next(c for c in corpus if c.id == cid)
+    if max(len(a) for a in case.argv) > 100_000:
+        pytest.skip("the OS limits one command-line argument to 128 KiB; this case runs in-process only")
     env = {**os.environ, "PLANTORV_CACHE_DIR": str(tmp_path / "cache")}
     env.pop("PLANTORV_DEBUG", None)
     proc = subprocess.run([sys.executable, "-c", "from plantorv.cli.app import main; main()", *case.argv], capture_output=True, text=True,

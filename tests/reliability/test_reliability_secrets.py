@@ -24,11 +24,7 @@ KEY_ENV = "OPENAI_API_KEY"
 ANNOTATION = json.dumps({"tag": "Red block", "description": "a red cube"})
 GOAL = json.dumps({"atoms": [], "left_out": []})
 
-KNOWN_LEAKS = {
-    "explain-llm-echo": "knowledge: LLMGoalParser._post quotes the error body verbatim "
-                        "(`answered HTTP 401: <body>`) without redacting the API key; a server that echoes "
-                        "the Authorization header puts the key on stderr",
-}
+KNOWN_LEAKS: dict[str, str] = {}  # fixed: the LLM goal parser redacts header values from error bodies
 
 
 @pytest.fixture
@@ -128,7 +124,7 @@ def test_the_key_never_appears_in_a_fresh_process(name: str, tmp_path: Path, sma
     where += leaks_in(tmp_path)
     FIGURES.add("secrets/subprocess", cases=1, passed=int(not where and proc.returncode in (0, 2)),
                 leaks=len(where), xfail=int(bool(where) and name in KNOWN_LEAKS),
-                crashes=int(proc.returncode == 1), tracebacks=int("Traceback" in proc.stderr))
+                crashes=int(proc.returncode == 1))  # -vv prints tracebacks by design: grepped, not counted
     assert proc.returncode in (0, 2), proc.stderr[-500:]
     assert not where, f"{name}: the key leaked into {where}"
 

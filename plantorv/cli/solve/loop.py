@@ -128,13 +128,15 @@ def _robots(plan: Any, opts: SolveOptions, world: Any) -> dict[str, Any]:
     return {plan_arms(plan)[0]: make_robot(opts.robot, limits=opts.limits)}
 
 
-def _verify_text(goal: Any, holds: dict[Any, bool], scene_source: str, notes: list[str] | None = None) -> str:
+def _verify_text(goal: Any, holds: dict[Any, bool], scene_source: str, lost: list[str] | None = None,
+                 warnings: list[str] | None = None) -> str:
     return json.dumps({
         "instruction": goal.instruction,
         "checked_against": scene_source,
-        "all_hold": bool(holds) and all(holds.values()) and not notes,
+        "all_hold": bool(holds) and all(holds.values()) and not lost,
         "atoms": {str(a): ok for a, ok in holds.items()},
-        "notes": notes or [],
+        "lost": lost or [],
+        "warnings": warnings or [],
     }, indent=2) + "\n"
 
 
@@ -245,14 +247,19 @@ def run_solve(opts: SolveOptions, run: RunFolder, source: FrameSource, progress:
                 # not stable across perceptions), and the goal re-grounded in the new scene.
                 holds_by_class, lost = verify_by_class(first_goal.atoms, first_state, after.state)
                 holds: dict[str, bool] = dict(holds_by_class)
+                regrounding_note = ""
                 try:
                     goal_after = parse_instruction(opts.instruction, after.state, parser=opts.parser,
                                                    options=opts.parser_options)
                     holds.update({f"{a} (re-grounded)": v for a, v in verify(goal_after, after.state).items()})
                 except GoalError as exc:
-                    lost.append(f"goal could not be re-grounded: {exc.one_line()}")
-                st.detail = "; ".join(lost)
-                run.write_text("verify.json", _verify_text(first_goal, holds, scene.provenance.source, lost))
+                    # The class check above is the verdict; a re-grounding failure (e.g. one object seen
+                    # as two, making a phrase ambiguous) is recorded but does not by itself fail the task.
+                    regrounding_note = f"goal could not be re-grounded: {exc.one_line()}"
+                    log.warning("%s", regrounding_note)
+                st.detail = "; ".join([*lost, regrounding_note] if regrounding_note else lost)
+                run.write_text("verify.json", _verify_text(first_goal, holds, scene.provenance.source, lost,
+                                                           [regrounding_note] if regrounding_note else []))
         if cap is None:
             run.end_attempt("unverified" if report.success else "failed", actions=len(plan.actions), reason=report.reason)
             if not report.success:
@@ -281,6 +288,8 @@ def _execute(run: RunFolder, plan: Any, scene: Scene, opts: SolveOptions, source
         try:
             report = execute_plan(plan, scene, bots, speed=opts.speed, accel=opts.accel)
         finally:
+            # Injected faults are for the whole run, not per attempt: carry over what is left.
+            opts.slip_grasps = sum(int(getattr(b, "slip_grasps", 0)) for b in bots.values()) if opts.robot == "sim" else 0
             for b in bots.values():
                 try:
                     b.close()

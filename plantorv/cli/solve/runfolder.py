@@ -146,6 +146,9 @@ class RunFolder:
 
     def finish(self, outcome: str, reason: str | None = None) -> None:
         self.outcome, self.reason = outcome, reason
+        if self.attempts and self.attempts[-1]["outcome"] == "running":
+            # An error ended the run inside an attempt: the record must not show it still running.
+            self.attempts[-1].update(outcome=outcome, **({"reason": reason} if reason else {}))
         self.save()
 
     # -- run.json -----------------------------------------------------------------------------------

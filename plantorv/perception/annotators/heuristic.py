@@ -4,7 +4,8 @@
   interior).
 * **Shape**: ``tray`` when the segmenter found a hollow, low object; otherwise from the top face in the
   table plane: a top face filling < 0.83 of its minimum-area rectangle is a ``cylinder`` (a disc fills
-  π/4); a cuboid whose longest side and height stay under 8 cm is a ``block``, a larger one a ``box``.
+  π/4) — unless another object rests on it, which hides part of its top (the lower block of a stack);
+  a cuboid whose longest side and height stay under 8 cm is a ``block``, a larger one a ``box``.
 * **Size class**: ``small`` when the longest of footprint sides and height is under 6 cm, else
   ``large``.
 * **Tag**: without labels, "<Colour> <shape>". With a closed label list every label is scored by the
@@ -38,7 +39,7 @@ import numpy as np
 
 from plantorv.perception.base import UNKNOWN_TAG, Annotation, BackendOptions, FrameContext, Segment
 from plantorv.perception.color import COLOR_SYNONYMS, COLOR_WORDS, mask_color, rgb_to_lab
-from plantorv.perception.geometry import Measure, measure
+from plantorv.perception.geometry import Measure, measure, rect_contains
 
 SHAPE_WORDS: dict[str, frozenset[str]] = {
     "block": frozenset({"block", "brick", "lego", "cube", "tower", "duplo"}),
@@ -56,7 +57,7 @@ NOUN_SIZES_M: dict[str, float] = {
     "bottle": 0.22, "cup": 0.09, "mug": 0.10, "can": 0.12, "ping": 0.04, "ball": 0.05,
     "phone": 0.15, "remote": 0.17, "meter": 0.15, "voltimeter": 0.16, "voltmeter": 0.16,
 }
-CYLINDER_FILL = 0.83  # between a disc (π/4 ≈ 0.785) and a box top seen partly occluded (≥ 0.86)
+CYLINDER_FILL = 0.85  # between a disc (π/4 ≈ 0.785; ~0.845 at half resolution) and a box top seen partly occluded (≥ 0.86)
 BLOCK_MAX_M = 0.08
 SMALL_MAX_M = 0.06
 # One kind of evidence (a shape word alone) is not enough to claim a label: the robot's grey cylindrical
@@ -77,20 +78,37 @@ class Properties:
     extent_m: float | None  # longest of footprint sides and height
 
 
-def describe(ctx: FrameContext, seg: Segment, lab: np.ndarray | None = None) -> Properties:
-    """Colour, shape and size of one mask."""
+def _measure(ctx: FrameContext, seg: Segment) -> Measure | None:
+    if ctx.support_plane is None:
+        return None
+    return measure(ctx.points_camera[seg.mask], ctx.support_plane, tray=seg.kind_hint == "tray")
+
+
+def _covered(i: int, measures: list[Measure | None], segments: list[Segment]) -> bool:
+    """Does another object rest on object ``i`` (its footprint centre over ours, its lowest point at our top)?"""
+    m = measures[i]
+    if m is None:
+        return False
+    return any(
+        j != i and o is not None and segments[j].kind_hint != "tray" and o.low_m >= m.top_m - 0.01
+        and rect_contains(m, o.center_ab, margin=0.02)  # our visible footprint misses the hidden back
+        for j, o in enumerate(measures)
+    )
+
+
+def describe(ctx: FrameContext, seg: Segment, lab: np.ndarray | None = None, meas: Measure | None = None,
+             covered: bool = False) -> Properties:
+    """Colour, shape and size of one mask; ``covered``: another object rests on it."""
     color, c_conf, _ = mask_color(ctx.rgb, seg.mask, lab)
-    meas: Measure | None = None
-    if ctx.support_plane is not None:
-        pts = ctx.points_camera[seg.mask]
-        meas = measure(pts, ctx.support_plane, tray=seg.kind_hint == "tray")
+    if meas is None:
+        meas = _measure(ctx, seg)
     extent = None
     shape = "tray" if seg.kind_hint == "tray" else "block"
     if meas is not None:
         height = max(meas.top_m - max(meas.low_m, 0.0), 0.0)  # its own height, not its top above the table
         extent = max(meas.size_ab[0], meas.size_ab[1], height)
         if shape != "tray":
-            if meas.top_fill < CYLINDER_FILL:
+            if meas.top_fill < CYLINDER_FILL and not covered:
                 shape = "cylinder"
             elif extent > BLOCK_MAX_M:
                 shape = "box"
@@ -147,10 +165,12 @@ class HeuristicAnnotator:
 
     def annotate(self, ctx: FrameContext, segments: list[Segment]) -> list[Annotation]:
         lab = rgb_to_lab(ctx.rgb) if segments else None
-        return [self._one(ctx, s, lab) for s in segments]
+        measures = [_measure(ctx, s) for s in segments]
+        return [self._one(ctx, s, lab, measures[i], _covered(i, measures, segments)) for i, s in enumerate(segments)]
 
-    def _one(self, ctx: FrameContext, seg: Segment, lab: np.ndarray | None) -> Annotation:
-        p = describe(ctx, seg, lab)
+    def _one(self, ctx: FrameContext, seg: Segment, lab: np.ndarray | None, meas: Measure | None,
+             covered: bool) -> Annotation:
+        p = describe(ctx, seg, lab, meas, covered)
         composed = f"{p.color.capitalize()} {p.shape}"
         desc = f"{p.size_class} {p.color} {p.shape}"
         if p.extent_m is not None:

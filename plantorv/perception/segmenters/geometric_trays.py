@@ -93,7 +93,8 @@ def absorb_rim_pieces(labels: np.ndarray, h: np.ndarray, lab: np.ndarray, cfg: G
         sl = st.slices[k - 1]
         return np.asarray(ab[sl][(labels[sl] == k) & np.isfinite(h[sl])], dtype=np.float32)
 
-    tray_pts = {t: points(t) for t in trays if st.slices[t - 1] is not None}
+    # A tray label may have vanished (merged into another tray's group): only present ones count.
+    tray_pts = {t: points(t) for t in trays if t <= len(st.slices) and st.slices[t - 1] is not None}
     out = labels.copy()
     for k in range(1, len(st.slices) + 1):
         if k in kinds or st.slices[k - 1] is None:

@@ -267,7 +267,12 @@ def _rooms(objs: list[ObjectFacts], footprint: tuple[float, float], consts: Mapp
                  for c, e in (movers[i] for i in near)
                  if 2 * abs(c[0] - tc[0]) < e[0] + te[0] and 2 * abs(c[1] - tc[1]) < e[1] + te[1]
                  and c[2] - e[2] / 2.0 < rim + consts["z_tol_mm"]]  # over the tray's box, not above its rim
-        floor = spots.tray_floor((tc[0] / 1000.0, tc[1] / 1000.0), (te[0] / 1000.0, te[1] / 1000.0), t.obj.footprint_m)
+        center = (tc[0] / 1000.0, tc[1] / 1000.0)
+        if t.obj.footprint_m is not None and t.obj.footprint_yaw_rad is not None and t.obj.position_base_m is not None:
+            out[t.symbol] = spots.has_room_turned(center, t.obj.footprint_m, t.obj.footprint_yaw_rad, boxes, footprint,
+                                                  max_grip_m=max_grip)
+            continue
+        floor = spots.tray_floor(center, (te[0] / 1000.0, te[1] / 1000.0), t.obj.footprint_m)
         out[t.symbol] = spots.has_room(floor, boxes, footprint, max_grip_m=max_grip)
     return out
 

@@ -190,3 +190,24 @@ def typical_footprint(footprints: Sequence[tuple[float, float]]) -> tuple[float,
         return None
     ranked = sorted(((max(f), min(f)) for f in footprints), key=lambda f: (f[0] * f[1], f))
     return ranked[(len(ranked) - 1) // 2]
+
+
+def has_room_turned(center_xy: tuple[float, float], tray_footprint: tuple[float, float], yaw_rad: float,
+                    obstacles: Sequence[Box], footprint: tuple[float, float], *, max_grip_m: float = MAX_GRIP_M,
+                    step: float = SPOT_STEP_M, wall_m: float = TRAY_WALL_M) -> bool:
+    """:func:`has_room` for a tray whose turn is *known* (perception's ``footprint_yaw_rad``).
+
+    The search runs in the tray's own frame, with the object squared to the tray as the executor
+    places it, instead of requiring a spot valid under both readings of an unknown turn (which leaves
+    almost no floor for a tray turned near 45°). Obstacle boxes are turned into that frame by their
+    enclosing rectangle, which still contains the obstacle.
+    """
+    long_m, short_m = max(tray_footprint), min(tray_footprint)
+    floor = Floor(0.0, 0.0, long_m, short_m, max(long_m / 2.0 - wall_m, 0.0), max(short_m / 2.0 - wall_m, 0.0), 0.0)
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    local = []
+    for o in obstacles:
+        dx, dy = o.cx - center_xy[0], o.cy - center_xy[1]
+        u, v = dx * c + dy * s, -dx * s + dy * c
+        local.append(Box(u, v, o.sx * abs(c) + o.sy * abs(s), o.sx * abs(s) + o.sy * abs(c)))
+    return has_room(floor, local, footprint, max_grip_m=max_grip_m, step=step)

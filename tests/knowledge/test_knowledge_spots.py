@@ -140,3 +140,20 @@ def test_explain_and_facts_say_which_tray_is_full(cli) -> None:  # type: ignore[
     assert "blue_tray has a free spot" in r.out
     f = cli("facts", "sim:demo:trays")
     assert f.code == 0 and "room_known(red_tray).\n" in f.out and "room(blue_tray)." in f.out
+
+
+def test_a_known_turn_leaves_the_whole_floor_usable() -> None:
+    import math
+
+    from plantorv.knowledge import spots
+
+    # a 16.7 x 10.5 cm tray turned 57°: under both readings of an unknown turn almost nothing fits,
+    # with the turn known a 41 mm block and its fingers do
+    yaw = math.radians(57)
+    c, s = abs(math.cos(yaw)), abs(math.sin(yaw))
+    box = (0.167 * c + 0.105 * s, 0.167 * s + 0.105 * c)
+    unknown = spots.tray_floor((0.1, 0.2), box, (0.167, 0.105))
+    assert not spots.has_room(unknown, [], (0.041, 0.041))
+    assert spots.has_room_turned((0.1, 0.2), (0.167, 0.105), yaw, [], (0.041, 0.041))
+    # an obstacle at the tray centre still blocks it
+    assert not spots.has_room_turned((0.1, 0.2), (0.167, 0.105), yaw, [spots.Box(0.1, 0.2, 0.05, 0.05)], (0.041, 0.041))

@@ -50,3 +50,13 @@ def test_wrong_tray_is_unmet() -> None:
     )
     holds, _ = verify_by_class(GOAL, BEFORE, after)
     assert sorted(holds.values()) == [False, True]
+
+
+def test_an_unrelated_object_vanishing_does_not_fail_the_goal() -> None:
+    before = BEFORE.model_copy(update={"objects": (*BEFORE.objects, _obj("unknown_object", "Unknown object", "unknown", ""))})
+    after = SymbolicState(
+        objects=BEFORE.objects,
+        atoms=(Atom(predicate="in", args=("blue_block_1", "blue_tray")), Atom(predicate="in", args=("blue_block_2", "blue_tray"))),
+    )
+    holds, notes = verify_by_class(GOAL, before, after)
+    assert all(holds.values()) and notes == []

@@ -49,7 +49,10 @@ def verify_by_class(goal_atoms: tuple[Atom, ...], before: SymbolicState, after: 
         for i, a in enumerate(sorted(atoms, key=str)):
             result[str(a)] = i < n_ok
     notes = []
-    count_before = Counter(class_key(o) for o in before.objects)
+    # Only classes the goal speaks of: an unrelated object (or a perception artefact) vanishing from the
+    # photo does not make the task fail.
+    goal_classes = {k for atom_key in needed for k in atom_key[1:] if isinstance(k, tuple)}
+    count_before = Counter(class_key(o) for o in before.objects if class_key(o) in goal_classes)
     count_after = Counter(class_key(o) for o in after.objects)
     for key, n in sorted(count_before.items()):
         if count_after.get(key, 0) < n:

@@ -23,6 +23,9 @@
    whose top is a filled patch (a block in a tray of its own colour) never count as rim
    (:mod:`geometric_trays`). Depth-jump thresholds are metric (fraction of depth), the area thresholds
    fractions of the image, so the same scene segments alike at any resolution.
+8. A block in a tray of its own colour that still ended up in the tray's label (depth-continuous with the
+   wall behind it) is cut out by height: in the table plane, a tray's points well above its floor that
+   form a patch much wider than a wall are an object standing on the floor (:mod:`geometric_instray`).
 """
 
 from __future__ import annotations
@@ -39,6 +42,7 @@ from plantorv.perception.filters import FilterConfig
 from plantorv.perception.plane import fit_support_plane, heights, plane_basis
 from plantorv.perception.segmenters.geometric_chroma import chroma_distance as _chroma_distance
 from plantorv.perception.segmenters.geometric_chroma import chromaticity as _chromaticity
+from plantorv.perception.segmenters.geometric_instray import split_standing
 from plantorv.perception.segmenters.geometric_trays import absorb_rim_pieces, enclosed_regions
 
 log = get_logger("perception")
@@ -109,7 +113,8 @@ class GeometricSegmenter:
         not_table = _chroma_distance(chroma, ref) > cfg.table_chroma
         cand = (valid & (h > cfg.min_height_m)) | (~valid & not_table & _depth_field_of_view(valid))
 
-        edges = _depth_edges(depth, cfg) | _color_edges(chroma, cfg) | ~valid
+        depth_edges = _depth_edges(depth, cfg)
+        edges = depth_edges | _color_edges(chroma, cfg) | ~valid
         core = (cand & ~edges).astype(np.uint8)
         n, labels, stats, _ = cv2.connectedComponentsWithStats(core, connectivity=4)
         min_area = max(4, int(cfg.min_area_frac * hh * ww))
@@ -129,6 +134,7 @@ class GeometricSegmenter:
         ab = ctx.points_camera @ basis[:2].T  # (H, W, 2) coordinates in the table plane
         labels = enclosed_regions(labels, h, chroma, cfg, kinds, ab)
         labels = absorb_rim_pieces(labels, h, chroma, cfg, kinds, ab)
+        labels = split_standing(labels, h, cfg, kinds, ab, depth_edges)
 
         segs: list[Segment] = []
         ids = np.unique(labels)

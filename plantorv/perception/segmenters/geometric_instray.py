@@ -27,12 +27,14 @@ log = get_logger("perception")
 _CELL_M = 0.003  # table-plane raster cell: a 5 mm wall spans about two cells
 _ABOVE_FLOOR_M = 0.012  # "well above the floor": clear of floor noise and flying pixels at the wall's foot
 _OPEN_M = 0.015  # opening disc diameter: wider than a wall plus its noise, narrower than a block's top
+_MAX_HOLE_CELLS = 8  # holes in a top face up to ~3 cm² are sampling gaps
 _FOOT_M = 0.003  # tray pixels above the floor this much over a patch belong to the object (its side faces)
 
 
 def split_standing(labels: np.ndarray, h: np.ndarray, cfg: GeometricConfig, kinds: dict[int, str],
-                   ab: np.ndarray) -> np.ndarray:
-    """Cut objects standing on a tray's floor out of the tray's label (see the module docstring)."""
+                   ab: np.ndarray, depth_edges: np.ndarray | None = None) -> np.ndarray:
+    """Cut objects standing on a tray's floor out of the tray's label (see the module docstring).
+    ``depth_edges`` (pixels next to a depth jump) separate neighbouring objects whose patches touch."""
     trays = [k for k, v in kinds.items() if v == "tray"]
     if not trays:
         return labels
@@ -63,10 +65,36 @@ def split_standing(labels: np.ndarray, h: np.ndarray, cfg: GeometricConfig, kind
             sel = pid == p
             if not sel.any():
                 continue
-            out[sl][ys[sel], xs[sel]] = next_label
-            log.debug("tray %d: object standing on its floor split off as %d (%d px)", t, next_label, int(sel.sum()))
-            next_label += 1
+            piece = np.zeros(m.shape, bool)
+            piece[ys[sel], xs[sel]] = True
+            edges = None if depth_edges is None else depth_edges[sl]
+            for part in _split_by_edges(piece, edges):
+                out[sl][part] = next_label
+                log.debug("tray %d: object standing on its floor split off as %d (%d px)", t, next_label,
+                          int(part.sum()))
+                next_label += 1
     return out
+
+
+def _split_by_edges(piece: np.ndarray, edges: np.ndarray | None, min_share: float = 0.15) -> list[np.ndarray]:
+    """One patch may hold two objects a few mm apart (two blocks side by side): pieces of it that depth
+    jumps separate and that are large are objects of their own; the edge pixels join the nearest one."""
+    if edges is None:
+        return [piece]
+    core = (piece & ~edges).astype(np.uint8)
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(core, connectivity=4)
+    big = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] >= max(20.0, min_share * float(piece.sum()))]
+    if len(big) <= 1:
+        return [piece]
+    seeds = np.zeros(piece.shape, np.int32)
+    for j, i in enumerate(big, start=1):
+        seeds[lab == i] = j
+    _, nearest = cv2.distanceTransformWithLabels((seeds == 0).astype(np.uint8), cv2.DIST_L2, 3,
+                                                  labelType=cv2.DIST_LABEL_PIXEL)
+    lut = np.zeros(int(nearest.max()) + 1, np.int32)
+    lut[nearest[seeds > 0]] = seeds[seeds > 0]
+    owner = lut[nearest]
+    return [piece & (owner == j) for j in range(1, len(big) + 1)]
 
 
 def _standing_patches(pts: np.ndarray, hv: np.ndarray, floor: float, cfg: GeometricConfig
@@ -81,8 +109,14 @@ def _standing_patches(pts: np.ndarray, hv: np.ndarray, floor: float, cfg: Geomet
     cells = np.floor((pts[high] - origin) / _CELL_M).astype(np.int64)
     occ = np.zeros((int(size[1]), int(size[0])), np.uint8)
     occ[cells[:, 1], cells[:, 0]] = 1
-    # Close one-cell gaps (sparse sampling at low resolution), then open: strips one wall thick vanish.
-    occ = cv2.morphologyEx(occ, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
+    # Fill small holes (cells no pixel hit at low resolution, missing depth), then open: strips one wall
+    # thick vanish. Not a closing: that would bridge the few-mm gap between two blocks side by side; not
+    # every hole: the rim encloses the whole floor.
+    holes = ndimage.binary_fill_holes(occ) & (occ == 0)
+    n_h, hole_lab, hole_stats, _ = cv2.connectedComponentsWithStats(holes.astype(np.uint8), connectivity=4)
+    small = np.zeros(n_h, bool)
+    small[1:] = hole_stats[1:, cv2.CC_STAT_AREA] <= _MAX_HOLE_CELLS
+    occ[small[hole_lab]] = 1
     d = max(3, int(round(_OPEN_M / _CELL_M)) | 1)
     disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (d, d))
     opened = cv2.morphologyEx(occ, cv2.MORPH_OPEN, disc)

@@ -132,6 +132,6 @@ def _standing_patches(pts: np.ndarray, hv: np.ndarray, floor: float, cfg: Geomet
             continue
         kept += 1
         # Back to the unopened footprint, one cell wider: the object's edges and side faces.
-        grow = cv2.dilate((lab == i).astype(np.uint8), np.ones((3, 3), np.uint8), iterations=2)
+        grow = cv2.dilate((lab == i).astype(np.uint8), np.ones((3, 3), np.uint8), iterations=1)
         grid[(grow > 0) & (cv2.dilate(occ, np.ones((3, 3), np.uint8)) > 0) & (grid == 0)] = kept
     return (grid, origin) if kept else None

@@ -73,8 +73,20 @@ def _grasp_depth(obj: ObjectPose, cfg: MotionConfig) -> float:
     return min(cfg.finger_depth_m, obj.height_m / 2.0) if obj.height_m > 0 else 0.0
 
 
-def _shape(start: TcpPose, x: float, y: float, z: float, yaw: float, cfg: MotionConfig, action: Waypoint) -> list[Waypoint]:
-    transit = max(cfg.transit_z_m, z + cfg.approach_m + 0.02)
+TRANSIT_CLEARANCE_M = 0.03  # between the lowest point of the tool (or what it carries) and the tallest object
+
+
+def _clear_height(belief: Belief, carried: ObjectPose | None, cfg: MotionConfig) -> float:
+    """Lowest traverse height that passes over every object standing in the scene, with what the tool
+    carries hanging below the fingertips (a tall bottle must not be swept through at the default height)."""
+    tops = [p.top_m[2] for sid, p in belief.poses.items() if carried is None or sid != carried.scene_id]
+    hanging = (carried.height_m - _grasp_depth(carried, cfg)) if carried is not None else 0.0
+    return (max(tops) if tops else 0.0) + hanging + TRANSIT_CLEARANCE_M
+
+
+def _shape(start: TcpPose, x: float, y: float, z: float, yaw: float, cfg: MotionConfig, action: Waypoint,
+           clear_z: float = 0.0) -> list[Waypoint]:
+    transit = max(cfg.transit_z_m, z + cfg.approach_m + 0.02, clear_z)
     sx, sy = float(start.position_m[0]), float(start.position_m[1])
     start_yaw = _yaw_of(start)
     above = TcpPose.top_down(x, y, z + cfg.approach_m, yaw)
@@ -97,7 +109,8 @@ def pick(belief: Belief, step: MotionStep, start: TcpPose, cfg: MotionConfig) ->
     obj = belief.pose_of(step.object)
     z = obj.top_m[2] - _grasp_depth(obj, cfg)
     grasp = placement.choose_grasp(belief, step.object, z)
-    wps = _shape(start, obj.xy[0], obj.xy[1], z, grasp.yaw, cfg, Waypoint(name="close", kind="grip", width_m=0.0))
+    wps = _shape(start, obj.xy[0], obj.xy[1], z, grasp.yaw, cfg, Waypoint(name="close", kind="grip", width_m=0.0),
+                 _clear_height(belief, None, cfg))
     wps.insert(0, Waypoint(name="open", kind="release", width_m=grasp.opening_m))
     # The object keeps this turn relative to the tool until it is put down.
     belief.grasp_offsets[obj.scene_id] = grasp.yaw - obj.yaw_rad
@@ -134,7 +147,8 @@ def place(belief: Belief, step: MotionStep, start: TcpPose, cfg: MotionConfig) -
     obj = belief.pose_of(step.object)
     tgt, spot = place_target(belief, step, cfg, _yaw_of(start))  # the object turns with the tool
     z = tgt.bottom_z + obj.height_m - _grasp_depth(obj, cfg)
-    wps = _shape(start, tgt.x, tgt.y, z, spot.tool_yaw, cfg, Waypoint(name="open", kind="release", width_m=spot.opening_m))
+    wps = _shape(start, tgt.x, tgt.y, z, spot.tool_yaw, cfg, Waypoint(name="open", kind="release", width_m=spot.opening_m),
+                 _clear_height(belief, obj, cfg))
     return Primitive("place", step.object, step.target, tuple(wps), place=tgt, yaw_rad=spot.tool_yaw)
 
 

@@ -246,3 +246,23 @@ def test_objects_placed_in_a_tray_stand_in_separate_cells() -> None:
     gap = math.hypot(a.x - b.x, a.y - b.y) - 0.04
     assert gap > 0.025  # well apart, so a later photo separates them; not pushed against each other
     assert a.support == "t" and b.support == "t" and w.problems() == []
+
+
+def test_traverse_passes_over_a_tall_bottle() -> None:
+    w = World(name="tall")
+    w.add(SimObject(id="t", name="blue tray", kind="tray", color="blue", rgb=PALETTE["blue"], size_m=(0.16, 0.12, 0.04), x=0.32, y=0.15))
+    w.add(block("a", "blue", 0.30, -0.12))
+    w.add(SimObject(id="bottle", name="brown bottle", kind="cylinder", color="brown", rgb=PALETTE["brown"],
+                    size_m=(0.06, 0.06, 0.20), x=0.31, y=0.0))
+    belief = Belief.from_scene(scene_from_world(w), {}, SymbolicState())
+    cfg = MotionConfig()
+    pick = build(belief, MotionStep(kind="pick", object="a"), TcpPose.top_down(0.25, 0, 0.2), cfg)
+    place = build(belief, MotionStep(kind="place", object="a", target="t", target_kind="tray"), pick.end_pose, cfg)
+    traverse = [wp for wp in place.waypoints if wp.name == "traverse"][0]
+    assert traverse.pose is not None
+    # over the 20 cm bottle, with the carried 4 cm block hanging below the fingertips
+    assert float(traverse.pose.position_m[2]) >= 0.20 + 0.02 + 0.02
+    report = execute_plan(Plan(domain="d", state=symbolic(w), actions=(move_to_tray(0, "a", "t", 0.0),)),
+                          scene_from_world(w), SimRobot(w), speed=0.25)
+    assert report.success, report.summary()
+    assert w.get("a").support == "t"

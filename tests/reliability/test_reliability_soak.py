@@ -22,7 +22,7 @@ INSTRUCTION = "put blocks in matching trays"
 
 def soak_run(root: Path, seed: int, inject: int) -> dict[str, Any]:
     out = root / f"run-{seed}-{inject}"
-    argv: list[str | Path] = ["solve", INSTRUCTION, "--demo", f"sim:random:{seed}:1", "--scale", "0.5", "-o", out,
+    argv: list[str | Path] = ["solve", INSTRUCTION, "--demo", f"sim:random:{seed}:1", "--scale", "1.0", "-o", out,
             "--timeout", "30"]
     if inject:
         argv += ["--inject-grasp-failures", str(inject)]

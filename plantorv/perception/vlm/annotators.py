@@ -19,7 +19,7 @@ from typing import Any, ClassVar
 
 from plantorv.logs import get_logger
 from plantorv.perception.base import UNKNOWN_TAG, Annotation, BackendOptions, FrameContext, Segment
-from plantorv.perception.vlm.client import VlmClient, VlmConfig, key_problem
+from plantorv.perception.vlm.client import OwnsVlmClient, VlmClient, VlmConfig, key_problem
 from plantorv.perception.vlm.images import downscale_short_side, encode, object_crop
 from plantorv.perception.vlm.options import options_from
 from plantorv.perception.vlm.parsing import match_label, parse_annotation
@@ -28,7 +28,7 @@ from plantorv.perception.vlm.prompts import annotation_prompt
 log = get_logger("perception")
 
 
-class VlmAnnotator:
+class VlmAnnotator(OwnsVlmClient):
     """Shared logic; subclasses fix the provider."""
 
     name: ClassVar[str] = "vlm"
@@ -45,23 +45,8 @@ class VlmAnnotator:
     def check_available(cls) -> str | None:
         return key_problem(cls.provider, None, None)
 
-    @property
-    def client(self) -> VlmClient:
-        if self._client is None:
-            self.setup()
-        assert self._client is not None
-        return self._client
-
-    def setup(self) -> None:
-        if self._client is None:
-            client = VlmClient(self.config, what=f"{self.name} annotator endpoint")
-            client.setup()
-            self._client = client
-
-    def close(self) -> None:
-        if self._client is not None:
-            self._client.close()
-            self._client = None
+    def _endpoint_label(self) -> str:
+        return f"{self.name} annotator endpoint"
 
     def annotate(self, ctx: FrameContext, segments: list[Segment]) -> list[Annotation]:
         client = self.client

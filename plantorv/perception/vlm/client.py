@@ -211,3 +211,33 @@ class VlmClient:
         finally:
             # On a failure, drop the queued calls (in-flight ones finish and are cached).
             pool.shutdown(wait=True, cancel_futures=True)
+
+
+class OwnsVlmClient:
+    """Construct ≠ connect for a backend that talks to one VLM endpoint: the client is opened by
+    ``setup()`` (or on first use through :attr:`client`) and released by ``close()``."""
+
+    config: VlmConfig
+    _client: VlmClient | None = None
+
+    def _endpoint_label(self) -> str:
+        """How errors name the endpoint (e.g. "openai annotator endpoint")."""
+        raise NotImplementedError
+
+    @property
+    def client(self) -> VlmClient:
+        if self._client is None:
+            self.setup()
+        assert self._client is not None
+        return self._client
+
+    def setup(self) -> None:
+        if self._client is None:
+            client = VlmClient(self.config, what=self._endpoint_label())
+            client.setup()
+            self._client = client
+
+    def close(self) -> None:
+        if self._client is not None:
+            self._client.close()
+            self._client = None

@@ -21,7 +21,7 @@ from plantorv.errors import PerceptionError
 from plantorv.logs import get_logger
 from plantorv.model.scene import SceneObject
 from plantorv.perception.base import BackendOptions, FrameContext, Segment
-from plantorv.perception.vlm.client import VlmClient, VlmConfig, key_problem
+from plantorv.perception.vlm.client import OwnsVlmClient, VlmClient, VlmConfig, key_problem
 from plantorv.perception.vlm.images import downscale_short_side, encode
 from plantorv.perception.vlm.options import options_from
 from plantorv.perception.vlm.parsing import Detection, detections_from_json, match_label, parse_detections
@@ -30,7 +30,7 @@ from plantorv.perception.vlm.prompts import vlm_only_prompt
 log = get_logger("perception")
 
 
-class VlmOnlyAnnotator:
+class VlmOnlyAnnotator(OwnsVlmClient):
     name: ClassVar[str] = "vlm-only"
     replaces_segmentation: ClassVar[bool] = True
 
@@ -46,25 +46,15 @@ class VlmOnlyAnnotator:
         reasons = [key_problem(p, None, None) for p in ("openai", "anthropic")]
         return None if any(r is None for r in reasons) else reasons[0]
 
-    def setup(self) -> None:
-        if self._client is None:
-            client = VlmClient(self.config, what=f"vlm-only {self.config.provider} endpoint")
-            client.setup()
-            self._client = client
-
-    def close(self) -> None:
-        if self._client is not None:
-            self._client.close()
-            self._client = None
+    def _endpoint_label(self) -> str:
+        return f"vlm-only {self.config.provider} endpoint"
 
     def annotate(self, ctx: FrameContext, segments: list[Segment]) -> list[Any]:
         raise PerceptionError("the vlm-only annotator replaces segmentation; the pipeline must call perceive_frame()")
 
     def detect(self, ctx: FrameContext) -> list[Detection]:
         """Detections in colour-image pixels (boxes mapped back from the downscaled image)."""
-        if self._client is None:
-            self.setup()
-        assert self._client is not None
+        client = self.client
         small, scale = downscale_short_side(ctx.rgb)
         sh, sw = small.shape[:2]
         labels = list(ctx.labels) if ctx.labels is not None else None
@@ -73,7 +63,7 @@ class VlmOnlyAnnotator:
         def parse(text: str | None) -> list[dict[str, Any]] | None:
             return parse_detections(text, sw, sh)
 
-        answer = self._client.ask(prompt, [encode(small, self.image_format)], parse, labels=labels, purpose="vlm-only")
+        answer = client.ask(prompt, [encode(small, self.image_format)], parse, labels=labels, purpose="vlm-only")
         if answer is None:
             log.warning("vlm-only: no usable answer for the frame; no objects")
             return []

@@ -9,7 +9,6 @@ because the file is also meant to be written by other tools.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -19,6 +18,7 @@ import numpy as np
 
 from plantorv.errors import ReferenceFileError
 from plantorv.evaluation.reference import FrameReference, ReferenceObject
+from plantorv.io.jsonfile import read_json
 from plantorv.model.scene import ImageSize
 from plantorv.model.transform import Transform
 
@@ -102,13 +102,6 @@ def reference_from_ground_truth(data: Any, frame_id: int, source: str = "<ground
 
 
 def load_ground_truth(path: str | Path, frame_id: int) -> FrameReference:
-    p = Path(path)
-    if not p.is_file():
-        raise ReferenceFileError("ground-truth file not found (only synthetic datasets have one)", source=path)
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ReferenceFileError(f"cannot read ground-truth file: {exc}", source=path) from exc
-    except json.JSONDecodeError as exc:
-        raise ReferenceFileError(f"not valid JSON (line {exc.lineno}: {exc.msg})", source=path) from exc
+    data = read_json(path, what="ground-truth file", error=ReferenceFileError,
+                     missing="ground-truth file not found (only synthetic datasets have one)")
     return reference_from_ground_truth(data, frame_id, source=str(path))

@@ -8,7 +8,6 @@ the paper; ground truth: the top-face centre) and ``depth_mm`` the axial depth o
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Literal
@@ -18,6 +17,7 @@ from pydantic import ValidationError, field_validator
 from plantorv.errors import ReferenceFileError
 from plantorv.io._validation import from_validation
 from plantorv.io.atomic import write_text_atomic
+from plantorv.io.jsonfile import read_json
 from plantorv.model.base import Frozen, Vec2
 from plantorv.model.camera import CameraIntrinsics
 from plantorv.model.scene import ImageSize
@@ -88,15 +88,7 @@ def save_reference(ref: FrameReference, folder: str | Path) -> Path:
 
 
 def load_reference(path: str | Path) -> FrameReference:
-    p = Path(path)
-    if not p.is_file():
-        raise ReferenceFileError("reference file not found", source=path)
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ReferenceFileError(f"cannot read reference file: {exc}", source=path) from exc
-    except json.JSONDecodeError as exc:
-        raise ReferenceFileError(f"not valid JSON (line {exc.lineno}: {exc.msg})", source=path) from exc
+    data = read_json(path, what="reference file", error=ReferenceFileError)
     try:
         return FrameReference.model_validate(data)
     except ValidationError as exc:

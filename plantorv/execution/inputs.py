@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -12,20 +11,14 @@ from pydantic import ValidationError
 from plantorv.errors import ConfigError, InputError, SimError, UnknownBackendError
 from plantorv.execution.robot import Robot
 from plantorv.execution.safety import SafetyLimits
+from plantorv.io.jsonfile import read_json
 from plantorv.model.scene import Scene
 from plantorv.planning.plan import PLAN_SCHEMA_VERSION, Plan
 
 
 def load_plan(path: str | Path) -> Plan:
     p = Path(path)
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError("plan file not found; write one with `plantorv plan`", source=p) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read plan file: {exc}", source=p) from exc
-    except json.JSONDecodeError as exc:
-        raise InputError(f"not valid JSON: {exc.msg} at line {exc.lineno}", source=p) from exc
+    data = read_json(p, what="plan file", missing="plan file not found; write one with `plantorv plan`")
     if not isinstance(data, dict):
         raise InputError("a plan file is a JSON object", source=p)
     for key in ("domain", "actions"):

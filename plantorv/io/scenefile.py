@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -11,6 +10,7 @@ from pydantic import ValidationError
 from plantorv.errors import SceneFileError
 from plantorv.io._validation import from_validation
 from plantorv.io.atomic import write_text_atomic
+from plantorv.io.jsonfile import read_json
 from plantorv.model.scene import Scene
 
 
@@ -26,17 +26,8 @@ def scene_from_dict(data: Any, source: str = "<scene>") -> Scene:
 
 
 def load_scene(path: str | Path) -> Scene:
-    p = Path(path)
-    if not p.is_file():
-        raise SceneFileError("scene file not found; write one with `plantorv perceive -o FILE`", source=path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SceneFileError(f"cannot read scene file: {exc}", source=path) from exc
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise SceneFileError(f"not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})", source=path) from exc
+    data = read_json(path, what="scene file", error=SceneFileError,
+                     missing="scene file not found; write one with `plantorv perceive -o FILE`")
     return scene_from_dict(data, source=str(path))
 
 

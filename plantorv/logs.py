@@ -6,7 +6,7 @@ import logging
 import sys
 from typing import Any
 
-LAYERS = ("model", "io", "sim", "perception", "knowledge", "planning", "execution", "cli", "evaluation")
+LAYERS = ("model", "io", "sim", "perception", "knowledge", "planning", "execution", "cli", "evaluation", "net")
 
 
 def get_logger(layer: str) -> logging.Logger:

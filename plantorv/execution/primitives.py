@@ -17,10 +17,12 @@ import numpy as np
 
 from plantorv.errors import ExecutionError
 from plantorv.execution import placement
+from plantorv.execution.clearance import obstacles
 from plantorv.execution.poses import TcpPose, Waypoint
 from plantorv.execution.targets import Belief, ObjectPose
 from plantorv.model.base import Frozen
 from plantorv.planning.plan import MotionStep
+from plantorv.sim.objects import Footprint
 
 # Robotiq 2F-85 with its coupling: flange → fingertip centre along tool z.
 ROBOTIQ_2F85_TCP_OFFSET_M = 0.174
@@ -73,13 +75,26 @@ def _grasp_depth(obj: ObjectPose, cfg: MotionConfig) -> float:
     return min(cfg.finger_depth_m, obj.height_m / 2.0) if obj.height_m > 0 else 0.0
 
 
-TRANSIT_CLEARANCE_M = 0.03  # between the lowest point of the tool (or what it carries) and the tallest object
+TRANSIT_CLEARANCE_M = 0.03  # between the lowest point of the tool (or what it carries) and what it passes over
+# Half-width of what the tool sweeps on a traverse, seen from above: the open 2F-85 (85 mm stroke plus
+# fingers) and its body, with a margin for perception error.
+TOOL_SWEEP_HALF_M = 0.07
 
 
-def _clear_height(belief: Belief, carried: ObjectPose | None, cfg: MotionConfig) -> float:
-    """Lowest traverse height that passes over every object standing in the scene, with what the tool
-    carries hanging below the fingertips (a tall bottle must not be swept through at the default height)."""
-    tops = [p.top_m[2] for sid, p in belief.poses.items() if carried is None or sid != carried.scene_id]
+def _clear_height(belief: Belief, start_xy: tuple[float, float], end_xy: tuple[float, float],
+                  carried: ObjectPose | None, cfg: MotionConfig) -> float:
+    """Lowest traverse height that passes over everything the straight traverse from ``start_xy`` to
+    ``end_xy`` sweeps over, with what the tool carries hanging below the fingertips (a tall bottle must
+    not be swept through at the default height). Only the corridor counts: a bottle elsewhere on the
+    table must not lift every traverse out of the UR3's reach at the far edge of the workspace."""
+    half = TOOL_SWEEP_HALF_M
+    if carried is not None:
+        half = max(half, math.hypot(carried.length_m, carried.width_m) / 2.0 + 0.01)
+    (sx, sy), (ex, ey) = start_xy, end_xy
+    corridor = Footprint((sx + ex) / 2.0, (sy + ey) / 2.0, math.hypot(ex - sx, ey - sy) / 2.0 + half, half,
+                         math.atan2(ey - sy, ex - sx), False)
+    exclude = {carried.scene_id} if carried is not None else set()
+    tops = [o.top_z for o in obstacles(belief.poses.values(), exclude) if corridor.overlaps(o.footprint)]
     hanging = (carried.height_m - _grasp_depth(carried, cfg)) if carried is not None else 0.0
     return (max(tops) if tops else 0.0) + hanging + TRANSIT_CLEARANCE_M
 
@@ -100,6 +115,10 @@ def _shape(start: TcpPose, x: float, y: float, z: float, yaw: float, cfg: Motion
     ]
 
 
+def _xy(pose: TcpPose) -> tuple[float, float]:
+    return float(pose.position_m[0]), float(pose.position_m[1])
+
+
 def _yaw_of(pose: TcpPose) -> float:
     x_axis = pose.rotation[:, 0]
     return math.atan2(float(x_axis[1]), float(x_axis[0]))
@@ -110,7 +129,7 @@ def pick(belief: Belief, step: MotionStep, start: TcpPose, cfg: MotionConfig) ->
     z = obj.top_m[2] - _grasp_depth(obj, cfg)
     grasp = placement.choose_grasp(belief, step.object, z)
     wps = _shape(start, obj.xy[0], obj.xy[1], z, grasp.yaw, cfg, Waypoint(name="close", kind="grip", width_m=0.0),
-                 _clear_height(belief, None, cfg))
+                 _clear_height(belief, _xy(start), obj.xy, None, cfg))
     wps.insert(0, Waypoint(name="open", kind="release", width_m=grasp.opening_m))
     # The object keeps this turn relative to the tool until it is put down.
     belief.grasp_offsets[obj.scene_id] = grasp.yaw - obj.yaw_rad
@@ -148,7 +167,7 @@ def place(belief: Belief, step: MotionStep, start: TcpPose, cfg: MotionConfig) -
     tgt, spot = place_target(belief, step, cfg, _yaw_of(start))  # the object turns with the tool
     z = tgt.bottom_z + obj.height_m - _grasp_depth(obj, cfg)
     wps = _shape(start, tgt.x, tgt.y, z, spot.tool_yaw, cfg, Waypoint(name="open", kind="release", width_m=spot.opening_m),
-                 _clear_height(belief, obj, cfg))
+                 _clear_height(belief, _xy(start), (tgt.x, tgt.y), obj, cfg))
     return Primitive("place", step.object, step.target, tuple(wps), place=tgt, yaw_rad=spot.tool_yaw)
 
 

@@ -5,6 +5,11 @@ request carries a JSON schema whose enums are exactly those (OpenAI ``response_f
 Anthropic a forced tool call). The answer is validated with pydantic, then checked by clingo
 (``goalcheck.lp``) against the KB; every rejection is sent back with its reasons for at most
 ``max_repairs`` more attempts. Construct ≠ connect: the HTTP client opens in :meth:`setup`.
+
+HTTP goes through the shared :class:`~plantorv.net.http.HttpJsonClient` (timeouts, connection errors,
+408/429/5xx retried with jittered backoff, ``Retry-After`` honoured, the API key redacted from every
+message); its one-line :class:`~plantorv.errors.EndpointError` is re-raised as
+:class:`~plantorv.errors.BackendUnavailableError`, the goal parser's error for "the service failed".
 """
 
 from __future__ import annotations
@@ -12,15 +17,18 @@ from __future__ import annotations
 import json
 import os
 import time
-from collections.abc import Mapping
-from typing import Any, Literal
+from collections.abc import Callable, Mapping
+from typing import TYPE_CHECKING, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from plantorv.errors import BackendUnavailableError, ConfigError, LLMAnswerError
+from plantorv.errors import BackendUnavailableError, ConfigError, EndpointError, LLMAnswerError
 from plantorv.knowledge.checks import ARITY, check_goal, errors
 from plantorv.knowledge.state import Atom, Derivation, Goal, SymbolicState
 from plantorv.logs import get_logger
+
+if TYPE_CHECKING:
+    from plantorv.net.http import HttpJsonClient
 
 log = get_logger("knowledge")
 
@@ -51,10 +59,13 @@ class LLMOptions(BaseModel):
     model: str | None = None
     provider: Literal["openai", "anthropic"] | None = None
     api_key_env: str | None = None
-    max_repairs: int = 2
-    timeout_s: float = 60.0
-    max_retries: int = 2  # HTTP 429/5xx retries per request
-    backoff_s: float = 1.0
+    max_repairs: int = Field(2, ge=0)
+    timeout_s: float = Field(60.0, gt=0)
+    # Retries per request after the first attempt: timeouts, connection errors, 408/429/5xx.
+    max_retries: int = Field(2, ge=0)
+    backoff_s: float = Field(1.0, ge=0)  # first backoff ceiling, doubled per retry (RetryPolicy.backoff_base_s)
+    backoff_max_s: float = Field(20.0, ge=0)
+    retry_after_cap_s: float = Field(60.0, ge=0)  # a server's Retry-After is honoured up to this
 
 
 def _options(options: Any) -> LLMOptions:
@@ -117,9 +128,10 @@ def scene_prompt(instruction: str, state: SymbolicState) -> str:
 class LLMGoalParser:
     """Goal parser backend ``llm`` (registry kind ``goal-parser``)."""
 
-    def __init__(self, options: Any = None) -> None:
+    def __init__(self, options: Any = None, *, sleep: Callable[[float], None] = time.sleep) -> None:
         self.options = _options(options)
-        self._client: Any = None
+        self._sleep = sleep  # injectable so tests can see the waits without waiting
+        self._client: HttpJsonClient | None = None
 
     @classmethod
     def check_available(cls) -> str | None:
@@ -157,10 +169,29 @@ class LLMGoalParser:
 
     # ------------------------------------------------------------------ lifecycle
     def setup(self) -> None:
-        import httpx
+        """Check model, endpoint and key, then open the HTTP client (idempotent)."""
+        if self._client is not None:
+            return
+        from plantorv.net.http import HttpJsonClient, RetryPolicy
 
-        if self._client is None:
-            self._client = httpx.Client(timeout=self.options.timeout_s)
+        self._model()
+        if not self.endpoint.startswith(("http://", "https://")):
+            raise ConfigError(f"llm goal parser: endpoint {self.endpoint!r} is not an http(s) URL; "
+                              f"pass --endpoint http://host:port/v1 or set {ENV_ENDPOINT}")
+        key = self._key()
+        if self.provider == "anthropic":
+            headers = {"anthropic-version": ANTHROPIC_VERSION, **({"x-api-key": key} if key else {})}
+        else:
+            headers = {"Authorization": f"Bearer {key}"} if key else {}
+        o = self.options
+        client = HttpJsonClient(
+            base_url=self.endpoint, what="llm endpoint", headers=headers, timeout_s=o.timeout_s,
+            retry=RetryPolicy(max_retries=o.max_retries, backoff_base_s=o.backoff_s,
+                              backoff_max_s=o.backoff_max_s, retry_after_cap_s=o.retry_after_cap_s),
+            secrets=(key,) if key else (), sleep=self._sleep,
+            hint=f"check --endpoint (or {ENV_ENDPOINT}) and that the LLM server is running")
+        client.open()
+        self._client = client
 
     def close(self) -> None:
         if self._client is not None:
@@ -185,12 +216,12 @@ class LLMGoalParser:
                 self.close()
 
     def _parse(self, instruction: str, state: SymbolicState) -> Goal:
-        model, key = self._model(), self._key()
+        model = self._model()
         schema = answer_schema(state)
         messages: list[dict[str, Any]] = [{"role": "user", "content": scene_prompt(instruction, state)}]
         problems: list[str] = []
         for attempt in range(self.options.max_repairs + 1):
-            raw = self._ask(model, key, messages, schema)
+            raw = self._ask(model, messages, schema)
             log.debug("llm answer %d: %s", attempt + 1, raw)
             goal, problems = self._validate(raw, instruction, state)
             if goal is not None:
@@ -222,25 +253,28 @@ class LLMGoalParser:
         return goal, []
 
     # ------------------------------------------------------------------ HTTP
-    def _ask(self, model: str, key: str | None, messages: list[dict[str, Any]], schema: dict[str, Any]) -> str:
+    def _ask(self, model: str, messages: list[dict[str, Any]], schema: dict[str, Any]) -> str:
         if self.provider == "anthropic":
-            url = self.endpoint + ("/messages" if self.endpoint.endswith("/v1") else "/v1/messages")
-            headers = {"anthropic-version": ANTHROPIC_VERSION, **({"x-api-key": key} if key else {})}
+            path = "messages" if self.endpoint.endswith("/v1") else "v1/messages"
             body: dict[str, Any] = {
                 "model": model, "max_tokens": 1024, "system": SYSTEM, "messages": messages,
                 "tools": [{"name": "set_goal", "description": "Set the goal atoms.", "input_schema": schema}],
                 "tool_choice": {"type": "tool", "name": "set_goal"},
             }
         else:
-            url = self.endpoint + "/chat/completions"
-            headers = {"Authorization": f"Bearer {key}"} if key else {}
+            path = "chat/completions"
             body = {
                 "model": model, "temperature": 0,
                 "messages": [{"role": "system", "content": SYSTEM}, *messages],
                 "response_format": {"type": "json_schema",
                                     "json_schema": {"name": "plantorv_goal", "strict": True, "schema": schema}},
             }
-        data = self._post(url, headers, body)
+        if self._client is None:
+            raise BackendUnavailableError("llm goal parser: request before setup(); call setup() first")
+        try:
+            data = self._client.post_json(path, body)
+        except EndpointError as exc:  # already one line, redacted, naming the URL and what to do
+            raise BackendUnavailableError(str(exc)) from exc
         try:
             if self.provider == "anthropic":
                 for block in data["content"]:
@@ -249,29 +283,5 @@ class LLMGoalParser:
                 return "".join(b.get("text", "") for b in data["content"] if b.get("type") == "text")
             return str(data["choices"][0]["message"]["content"] or "")
         except (KeyError, IndexError, TypeError, AttributeError) as exc:
-            raise LLMAnswerError(f"llm endpoint {url}: unexpected response layout ({type(exc).__name__}: {exc})") from exc
-
-    def _post(self, url: str, headers: dict[str, str], body: dict[str, Any]) -> Any:
-        import httpx
-
-        from plantorv.perception.vlm.http import redact
-
-        assert self._client is not None
-        # Header values carry the API key; nothing a server sends back may repeat it in our messages.
-        secrets = [v for v in headers.values() if v] + [v.split(" ", 1)[1] for v in headers.values() if v.startswith("Bearer ")]
-        for attempt in range(self.options.max_retries + 1):
-            try:
-                resp = self._client.post(url, json=body, headers=headers)
-            except httpx.HTTPError as exc:
-                raise BackendUnavailableError(redact(f"llm endpoint {url} unreachable: {exc}", secrets)) from exc
-            if resp.status_code in (429, 500, 502, 503, 504) and attempt < self.options.max_retries:
-                time.sleep(self.options.backoff_s * 2**attempt)
-                continue
-            if resp.status_code >= 400:
-                said = " ".join(redact(resp.text, secrets).split())[:200]  # redact before cutting
-                raise BackendUnavailableError(f"llm endpoint {url} answered HTTP {resp.status_code}: {said}")
-            try:
-                return resp.json()
-            except ValueError as exc:
-                raise LLMAnswerError(f"llm endpoint {url} did not return JSON") from exc
-        raise BackendUnavailableError(f"llm endpoint {url}: still failing after {self.options.max_retries} retries")
+            raise LLMAnswerError(f"llm endpoint {self._client.url(path)}: unexpected response layout "
+                                 f"({type(exc).__name__}: {exc})") from exc

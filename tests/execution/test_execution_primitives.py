@@ -182,3 +182,30 @@ def test_uncalibrated_scene_asks_for_calibration() -> None:
         build(belief, MotionStep(kind="pick", object="b"), TcpPose.top_down(0.25, 0, 0.2), MotionConfig())
     with pytest.raises(ExecutionError, match="plantorv calibrate"):
         grasp_point(bare.objects[0], bare.rig)
+
+
+def _bottle_world(bottle_y: float) -> World:
+    from plantorv.sim.objects import PALETTE, SimObject
+
+    w = World()
+    w.add(block("a", "red", 0.30, -0.15))
+    w.add(block("b", "blue", 0.30, 0.15))
+    w.add(SimObject(id="bottle", name="white bottle", kind="cylinder", color="white", rgb=PALETTE["white"],
+                    size_m=(0.06, 0.06, 0.22), x=0.30, y=bottle_y))
+    return w
+
+
+@pytest.mark.parametrize(("bottle_y", "over_bottle"), [(0.0, True), (0.03, True), (-0.35, False)])
+def test_a_traverse_rises_over_what_lies_in_its_path_only(bottle_y: float, over_bottle: bool) -> None:
+    w = _bottle_world(bottle_y)
+    belief = Belief.from_scene(scene_from_world(w), {}, SymbolicState())
+    cfg = MotionConfig()
+    start = TcpPose.top_down(0.30, -0.15, cfg.transit_z_m)  # above block a
+    place = build(belief, MotionStep(kind="pick", object="b"), start, cfg)  # a traverse from a to b
+    traverse = next(wp for wp in place.waypoints if wp.name == "traverse")
+    assert traverse.pose is not None
+    top = belief.pose_of("bottle").top_m[2]
+    if over_bottle:  # the fingertips pass 3 cm over the bottle's top
+        assert traverse.pose.position_m[2] == pytest.approx(top + 0.03, abs=1e-6)
+    else:  # a bottle off to the side does not lift the traverse
+        assert traverse.pose.position_m[2] == pytest.approx(cfg.transit_z_m)

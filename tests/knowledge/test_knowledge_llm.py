@@ -140,7 +140,7 @@ def test_http_retry_then_success_and_hard_failure(server: tuple[str, Script]) ->
     script.replies = [(503, {"error": "busy"}), openai(GOOD)]
     assert len(parse_instruction(TEXT, STATE, parser="llm", options=opts(url)).atoms) == 2
     script.replies = [(401, {"error": "bad key"})]
-    with pytest.raises(BackendUnavailableError, match="HTTP 401"):
+    with pytest.raises(BackendUnavailableError, match="answered 401"):
         parse_instruction(TEXT, STATE, parser="llm", options=opts(url))
 
 
@@ -160,7 +160,8 @@ def test_configuration_errors(monkeypatch: pytest.MonkeyPatch) -> None:
 
 def test_unreachable_endpoint() -> None:
     with pytest.raises(BackendUnavailableError, match="unreachable"):
-        LLMGoalParser({"endpoint": "http://127.0.0.1:9/v1", "model": "m", "timeout_s": 2}).parse(TEXT, STATE)
+        LLMGoalParser({"endpoint": "http://127.0.0.1:9/v1", "model": "m", "timeout_s": 2, "backoff_s": 0.0}).parse(
+            TEXT, STATE)
 
 
 def test_explain_cli_with_llm(server: tuple[str, Script], cli: Any) -> None:

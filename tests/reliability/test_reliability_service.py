@@ -140,6 +140,8 @@ GOAL = json.dumps({"atoms": [{"predicate": "in", "args": ["b_red", "t_red"]}], "
 LLM_CASES: dict[str, tuple[Callable[[int, Any], Act], str]] = {
     "healthy": (always(chat(GOAL)), "answer"),
     "429-retry-after": (then_ok(Act(429, {"error": "x"}, {"Retry-After": "0.01"}), good=chat(GOAL)), "answer"),
+    "429-no-retry-after": (then_ok(Act(429, {"error": "x"}), good=chat(GOAL)), "answer"),
+    "timeout-then-ok": (then_ok(Act(delay_s=TIMEOUT_S * 3), good=chat(GOAL)), "answer"),
     "500-502-503": (then_ok(Act(500), Act(502), good=chat(GOAL)), "answer"),
     "503-always": (always(Act(503, "down")), "error"),
     "slow": (always(Act(delay_s=TIMEOUT_S * 3)), "error"),

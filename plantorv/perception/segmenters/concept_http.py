@@ -47,10 +47,10 @@ import numpy as np
 from plantorv.errors import BackendUnavailableError, EndpointError, PerceptionError
 from plantorv.logs import get_logger
 from plantorv.model.mask import RLEMask
+from plantorv.net.http import HttpJsonClient
 from plantorv.perception.base import BackendOptions, FrameContext, Segment
 from plantorv.perception.filters import FilterConfig
 from plantorv.perception.vlm.client import VlmClient, VlmConfig, key_problem
-from plantorv.perception.vlm.http import HttpJsonClient
 from plantorv.perception.vlm.images import downscale_short_side, encode
 from plantorv.perception.vlm.options import extra_float, options_from
 from plantorv.perception.vlm.parsing import clean_phrases, parse_inventory

@@ -1,13 +1,18 @@
-"""JSON over HTTP with retries: the one place perception backends talk to a network service.
+"""JSON over HTTP with retries: the one place plantorv's backends talk to a network service.
+
+Used by perception (VLM annotators, the segmentation server) and knowledge (the ``llm`` goal
+parser); it lives outside both so knowledge does not depend on perception's internals.
 
 Design: a **synchronous** ``httpx.Client`` (thread-safe, one connection pool) shared by a small
-thread pool in the callers (:mod:`plantorv.perception.vlm.batch`). Sync + threads was chosen over
-asyncio because the pipeline is synchronous and a handful of concurrent requests per frame does not
-need an event loop; it also keeps tests simple (plain ``ThreadingHTTPServer``).
+thread pool in the callers (``VlmClient.map`` in :mod:`plantorv.perception.vlm.client`). Sync +
+threads was chosen over asyncio because the pipeline is synchronous and a handful of concurrent
+requests per frame does not need an event loop; it also keeps tests simple (plain
+``ThreadingHTTPServer``).
 
 Retry policy (:class:`RetryPolicy`): timeouts, connection errors, 408, 429 and 5xx are retried with
-exponential backoff and full jitter; a 429/503 ``Retry-After`` (seconds or HTTP-date) is honoured,
-capped at ``retry_after_cap_s``. Any other 4xx fails at once (the request itself is wrong).
+exponential backoff and jitter (uniform in [ceiling/2, ceiling]); a 429/503/529 ``Retry-After``
+(seconds or HTTP-date) is honoured, capped at ``retry_after_cap_s``. Any
+other 4xx fails at once (the request itself is wrong).
 
 Secrets: API keys are passed in as header values and listed in ``secrets``; every message that
 leaves this module (exceptions, log lines) goes through :func:`redact`, so a server echoing the key
@@ -29,7 +34,8 @@ import httpx
 from plantorv.errors import EndpointError
 from plantorv.logs import get_logger
 
-log = get_logger("perception")
+log = get_logger("net")
+
 
 def retryable(status: int) -> bool:
     """429, 408 and every 5xx (including Anthropic's 529 "overloaded") are worth another try."""
@@ -46,7 +52,7 @@ class RetryPolicy:
     retry_after_cap_s: float = 60.0
 
     def delay(self, retry: int, rng: random.Random) -> float:
-        """Full-jitter exponential backoff for the ``retry``-th retry (0-based)."""
+        """Jittered exponential backoff for the ``retry``-th retry (0-based)."""
         ceiling = min(self.backoff_max_s, self.backoff_base_s * (2.0**retry))
         return rng.uniform(0.5 * ceiling, ceiling)
 

@@ -1,0 +1,1 @@
+"""Shared network clients (JSON over HTTP with retries) used by perception and knowledge backends."""

@@ -8,7 +8,9 @@ children racing in parallel start solving at once. The child sends back plain da
 object names, start, duration) and the parent rebuilds the plan against its own problem and validates it.
 
 LPG-td 1.4 prints temporal plan lines as ``0.0002: (MOVE A B) [5.0000])`` and up-lpg 0.1.3 rejects the
-trailing ``)``; :func:`_patch_lpg` rewrites ``])`` to ``]`` in the plan file before up-lpg parses it.
+trailing ``)``; :func:`_patch_lpg` rewrites ``])`` to ``]`` in the plan file before up-lpg parses it, and
+makes LPG's exit status say what happened (:func:`_lpg_status`). An engine that errors is not an answer:
+the race goes on with the other engines (see :func:`race`).
 """
 
 from __future__ import annotations
@@ -89,7 +91,49 @@ def _patch_lpg() -> None:
         return original(self, problem, plan_filename, get_item_named)
 
     LPGEngine._plan_from_file = fixed
+    LPGEngine._result_status = _lpg_status(LPGEngine._result_status)
     _LPG_PATCHED = True
+
+
+LPG_UNREACHABLE = "Goals of the planning problem can not be reached"
+
+
+def _lpg_status(original: Any) -> Any:
+    """up-lpg calls every non-zero exit an INTERNAL_ERROR and keeps only LPG's output as the reason.
+
+    LPG's own "goals can not be reached" (exit 1) is an incomplete unsolvability verdict, and a crash
+    (LPG-td 1.4 segfaults in "Computing mutex..." when a goal fact is a fluent that no action can
+    reach) is named as one, with the last line LPG printed, as the first log message.
+    """
+
+    def status(self: Any, problem: Any, plan: Any, retval: int = 0, log_messages: Any = None) -> Any:
+        from unified_planning.engines import PlanGenerationResultStatus as S
+        from unified_planning.engines.results import LogLevel, LogMessage
+
+        out = "".join(m.message for m in log_messages or [] if m.level == LogLevel.INFO)
+        if retval != 0 and plan is None and LPG_UNREACHABLE in out:
+            return S.UNSOLVABLE_INCOMPLETELY
+        if retval != 0 and log_messages is not None:
+            lines = [ln.strip() for ln in out.splitlines() if ln.strip() and not ln.startswith(";")]
+            how = f"exit code {retval}"
+            if retval < 0:
+                with contextlib.suppress(ValueError):
+                    how = f"killed by {signal.Signals(-retval).name}"
+            last = f" after {lines[-1]!r}" if lines else ""
+            log_messages.insert(0, LogMessage(LogLevel.ERROR, f"the LPG binary failed ({how}){last}"))
+        return original(self, problem, plan, retval, log_messages)
+
+    return status
+
+
+def _error_text(result: Any) -> str:
+    """The reason of a failed solve in one line: the engine's error messages, else the end of its output."""
+    from unified_planning.engines.results import LogLevel
+
+    msgs = [m.message.strip() for m in result.log_messages or [] if m.message.strip()]
+    errors = [m.message.strip() for m in result.log_messages or [] if m.level == LogLevel.ERROR and m.message.strip()]
+    text = "; ".join(errors) if errors else (msgs[-1].splitlines()[-1] if msgs else "")
+    return " ".join(f"{result.status.name} {text}".split())[:300]
 
 
 def preload(engines: list[str]) -> None:
@@ -159,8 +203,7 @@ def _solve_in_child(conn: Connection, engine: str, problem: Any) -> None:
         elif status == S.TIMEOUT:
             outcome = EngineOutcome(engine, "timeout")
         else:
-            msgs = "; ".join(m.message.strip()[:200] for m in result.log_messages or [])
-            outcome = EngineOutcome(engine, "error", message=f"{status.name} {msgs}".strip())
+            outcome = EngineOutcome(engine, "error", message=_error_text(result))
     except BaseException as exc:  # noqa: BLE001 - everything goes back to the parent as a result
         outcome = EngineOutcome(engine, "error", message=f"{type(exc).__name__}: {' '.join(str(exc).split())[:300]}")
     outcome.seconds = time.perf_counter() - t0

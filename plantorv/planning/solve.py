@@ -159,21 +159,25 @@ def _failure(
     winner: engines.EngineOutcome, outcomes: list[engines.EngineOutcome], rejected: list[str], goal: Goal,
     timeout_s: float,
 ) -> str:
+    """One line for a race without an accepted plan. An engine that answered (a rejected plan, "no plan
+    found") outranks one that crashed or errored: an error says nothing about the goal, so it is named
+    only when no engine answered, together with what every engine said."""
     goal_text = ", ".join(str(a) for a in goal.atoms)
     if winner.status == "unsolvable-proven":
         return f"goal unreachable: {winner.engine} proved that no plan reaches {goal_text}"
     if rejected:
         return rejected[0]
-    by_status = {o.status: o for o in outcomes}
-    if "error" in by_status:
-        o = by_status["error"]
-        return f"planning engine {o.engine} failed: {o.message}"
-    if "unsolvable" in by_status:
-        o = by_status["unsolvable"]
-        timed = [x.engine for x in outcomes if x.status == "timeout"]
+    timed = [o.engine for o in outcomes if o.status == "timeout"]
+    unsolvable = [o for o in outcomes if o.status == "unsolvable"]
+    if unsolvable:
         extra = f"; {', '.join(timed)} timed out after {timeout_s:g} s" if timed else ""
-        return f"goal unreachable: {o.engine} found no plan for {goal_text} (its search ended without one){extra}"
-    late = ", ".join(o.engine for o in outcomes if o.status == "timeout")
+        return (f"goal unreachable: {unsolvable[0].engine} found no plan for {goal_text} "
+                f"(its search ended without one){extra}")
+    if any(o.status == "error" for o in outcomes):
+        said = [f"{o.engine} failed: {o.message}" if o.status == "error" else f"{o.engine} timed out after "
+                f"{timeout_s:g} s" for o in outcomes if o.status in ("error", "timeout")]
+        return f"no planning engine found a plan ({'; '.join(said)})"
+    late = ", ".join(timed)
     return f"planning timed out: {late} found no plan within {timeout_s:g} s (raise --timeout or simplify the goal)"
 
 

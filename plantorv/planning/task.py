@@ -43,7 +43,7 @@ class Task:
     init: list[Atom]  # the initial atoms restricted to the kept symbols
     spot: dict[str, Vec3 | None] = field(default_factory=dict)  # symbol → position used for reach/duration
     reaches: dict[tuple[str, str], bool] = field(default_factory=dict)  # (arm, symbol) → reachable
-    leavers: list[str] = field(default_factory=list)  # objects not in the goal kept to make room in a full tray
+    leavers: list[str] = field(default_factory=list)  # objects in a full target tray that need the table to make room
     full_trays: list[str] = field(default_factory=list)  # kept trays that start without room
 
     @property
@@ -149,7 +149,7 @@ def build_task(state: SymbolicState, goal_atoms: tuple[Atom, ...], arms: list[Ar
     on_pairs = [(a.args[0], a.args[1]) for a in state.atoms if a.predicate == "on"]
     seed = {s for a in goal for s in a.args if s in objects and objects[s].type != "tray"}
     full = _full_targets(state, goal)
-    leavers = sorted({o for t in full for o in full[t] if objects[o].graspable} - seed)
+    leavers = _leavers(full, goal, objects)
     items = _stack_closure(seed | set(leavers), on_pairs)
     trays = {a.args[1] for a in goal if a.predicate == "in"}
     trays |= {a.args[1] for a in state.atoms if a.predicate == "in" and a.args[0] in items}
@@ -185,6 +185,19 @@ def _full_targets(state: SymbolicState, goal: tuple[Atom, ...]) -> dict[str, lis
     targets = {a.args[1] for a in goal if a.predicate == "in" and a not in have}
     full = {t for t in targets & measured if Atom(predicate="room", args=(t,)) not in have}
     return {t: sorted(a.args[0] for a in state.atoms if a.predicate == "in" and a.args[1] == t) for t in sorted(full)}
+
+
+def _leavers(full: dict[str, list[str]], goal: tuple[Atom, ...], objects: dict[str, ObjectSymbol]) -> list[str]:
+    """Graspable objects in a full target tray with no goal place they can go to straight away.
+
+    They make room by stepping out of the tray for a while, which needs the table (the tray-sorting
+    domain has no put-down): an object with no goal, one whose goal keeps it in that very tray
+    (``in(o, T)`` already holds), and one bound for another full tray (two full trays swapping). Without
+    the last two, the room check let through tasks with no plan (and LPG crashes on those).
+    """
+    placed_elsewhere = {a.args[0] for a in goal
+                        if a.predicate in LOCATION_PREDICATES and not (a.predicate == "in" and a.args[1] in full)}
+    return sorted({o for t in full for o in full[t] if objects[o].graspable} - placed_elsewhere)
 
 
 def _check_room(task: Task, full: dict[str, list[str]], objects: dict[str, ObjectSymbol]) -> None:

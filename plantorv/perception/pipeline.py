@@ -1,7 +1,8 @@
 """The perception pipeline: one RGB-D frame → a :class:`Scene` (grounded object set).
 
 depth source → registered depth + colour-frame point cloud → support plane → segmenter → mask filters →
-annotator → depth grounding → scene objects ``obj_1``… in mask order. Backends are looked up by name in
+trays by shape (:mod:`plantorv.perception.hollow`) → annotator → depth grounding → scene objects
+``obj_1``… in mask order. Backends are looked up by name in
 :mod:`plantorv.registry`, constructed with ``options=``, ``setup()`` before use and ``close()`` in a
 ``finally``. An annotator with ``replaces_segmentation = True`` (``vlm-only``) produces the objects
 itself through ``perceive_frame(ctx)``; segmenter, filters and grounding are then skipped.
@@ -23,6 +24,7 @@ from plantorv.model.scene import ImageSize, ObjectAttributes, Plane, Provenance,
 from plantorv.perception.base import Annotation, BackendOptions, FrameContext, Segment
 from plantorv.perception.filters import FilterConfig, apply_filters, robot_base_pixels
 from plantorv.perception.grounding import DEPTH_METHODS, Grounded, ground
+from plantorv.perception.hollow import mark_hollow
 from plantorv.perception.plane import fit_support_plane, heights
 from plantorv.perception.registration import deproject_image
 
@@ -101,7 +103,9 @@ def perceive(
             segments = list(seg_b.segment(ctx))
             cfg = filters or getattr(seg_b, "default_filters", None) or FilterConfig()
             robot = robot_base_pixels(ctx.points_camera, frame.rig.T_base_camera, cfg.robot_base_radius_m)
-            kept, _dropped = apply_filters(segments, cfg, heights(ctx.points_camera, plane), robot)
+            h = heights(ctx.points_camera, plane)
+            kept, _dropped = apply_filters(segments, cfg, h, robot)
+            kept = mark_hollow(ctx, kept, h)
             anns = list(ann_b.annotate(ctx, kept)) if kept else []
             if len(anns) != len(kept):
                 raise PerceptionError(f"annotator {annotator!r} returned {len(anns)} annotations for {len(kept)} masks")

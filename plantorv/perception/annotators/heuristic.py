@@ -5,7 +5,8 @@
 * **Shape**: ``tray`` when the segmenter found a hollow, low object; otherwise from the top face in the
   table plane: a top face filling < 0.83 of its minimum-area rectangle is a ``cylinder`` (a disc fills
   π/4) — unless another object rests on it, which hides part of its top (the lower block of a stack);
-  a cuboid whose longest side and height stay under 8 cm is a ``block``, a larger one a ``box``.
+  a cuboid whose longest side and height stay under 8 cm is a ``block``, a larger one a ``box``, and so is
+  one with an elongated footprint (≥ 1.3 : 1, over 5.8 cm long) whose top nothing hides.
 * **Size class**: ``small`` when the longest of footprint sides and height is under 6 cm, else
   ``large``.
 * **Tag**: without labels, "<Colour> <shape>". With a closed label list every label is scored by the
@@ -59,6 +60,11 @@ NOUN_SIZES_M: dict[str, float] = {
 }
 CYLINDER_FILL = 0.85  # between a disc (π/4 ≈ 0.785; ~0.845 at half resolution) and a box top seen partly occluded (≥ 0.86)
 BLOCK_MAX_M = 0.08
+# Blocks are near-cubic toys (sides within 1.25 : 1); a cuboid longer than the largest of them with an
+# elongated footprint is a box. Measured on 40 random scenes: blocks reach 1.28 : 1 with noise, boxes of
+# 6-8 cm start at 1.36 : 1.
+BOX_MIN_ASPECT = 1.3
+BOX_MIN_LONG_M = 0.058
 SMALL_MAX_M = 0.06
 # One kind of evidence (a shape word alone) is not enough to claim a label: the robot's grey cylindrical
 # base must not become the only cylinder in the list.
@@ -96,6 +102,11 @@ def _covered(i: int, measures: list[Measure | None], segments: list[Segment]) ->
     )
 
 
+def _elongated(m: Measure) -> bool:
+    long_m, short_m = max(m.size_ab), min(m.size_ab)
+    return long_m >= BOX_MIN_LONG_M and long_m >= BOX_MIN_ASPECT * short_m
+
+
 def describe(ctx: FrameContext, seg: Segment, lab: np.ndarray | None = None, meas: Measure | None = None,
              covered: bool = False) -> Properties:
     """Colour, shape and size of one mask; ``covered``: another object rests on it."""
@@ -110,7 +121,7 @@ def describe(ctx: FrameContext, seg: Segment, lab: np.ndarray | None = None, mea
         if shape != "tray":
             if meas.top_fill < CYLINDER_FILL and not covered:
                 shape = "cylinder"
-            elif extent > BLOCK_MAX_M:
+            elif extent > BLOCK_MAX_M or (not covered and _elongated(meas)):
                 shape = "box"
     size_class = "large" if extent is None or extent >= SMALL_MAX_M or shape == "tray" else "small"
     return Properties(color, c_conf, shape, size_class, extent)

@@ -1,0 +1,129 @@
+"""Trays by their shape: a mask whose top is a rim around a lower floor is a tray, whoever segmented it.
+
+The ``geometric`` segmenter recognises a tray by the floor its rim encloses in the image; when blocks fill
+the tray (the end state of every sorting task) little floor is left to enclose, and other segmenters
+(``sam-onnx``, ``concept-http``) give no shape hint at all. This step looks at the mask in the table
+plane instead. Inside its footprint rectangle, away from the walls, a box shows its own top face; a tray
+shows its floor (low) and what stands on it (other masks), and of its own points only the floor:
+
+* ``cover``: the fraction of the inner cells (5 mm) holding points of this mask near its top height;
+* ``floor``: the fraction holding any point of the frame far below that top.
+
+A low, wide mask (top 1.5–9 cm, footprint at least 9 × 6 cm) with ``cover`` under ``max_cover`` and
+``floor`` over ``min_floor`` is marked ``kind_hint="tray"``, which the annotator and the grounding (grasp
+point on the floor, footprint from the rim) use. A box with a block on top keeps its top face around the
+block, and nothing lower shows inside its outline, so it stays a box.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import cv2
+import numpy as np
+
+from plantorv.logs import get_logger
+from plantorv.perception.base import FrameContext, Segment
+from plantorv.perception.plane import plane_basis
+
+log = get_logger("perception")
+
+
+@dataclass(frozen=True, slots=True)
+class HollowConfig:
+    min_top_m: float = 0.015
+    max_top_m: float = 0.09
+    min_long_m: float = 0.09  # the largest block is 6 cm; the smallest tray 14 cm
+    min_short_m: float = 0.06
+    inset_m: float = 0.015  # walls plus mixed pixels: the inner rectangle starts this far in
+    cell_m: float = 0.005
+    max_cover: float = 0.35
+    min_floor: float = 0.08
+
+
+@dataclass(frozen=True, slots=True)
+class Hollowness:
+    top_m: float
+    long_m: float
+    short_m: float
+    cover: float
+    floor: float
+
+
+def measure_hollow(ab: np.ndarray, h: np.ndarray, valid: np.ndarray, mask: np.ndarray,
+                   cfg: HollowConfig) -> Hollowness | None:
+    """``ab`` (H, W, 2) table-plane coordinates of every pixel, ``h`` its height, ``valid`` where both
+    are known; ``mask`` the object. None when the mask has too few points to say."""
+    own = mask & valid
+    hv = h[own]
+    if hv.size < 30:
+        return None
+    rough = float(np.percentile(hv, 95.0))
+    top = float(np.median(hv[hv >= rough - 0.005]))
+    if not cfg.min_top_m <= top <= cfg.max_top_m:
+        return Hollowness(top, 0.0, 0.0, 1.0, 0.0)
+    body = ab[own][hv > 0.3 * top].astype(np.float32)
+    if body.shape[0] < 30:
+        return None
+    (cx, cy), (rw, rh), ang = cv2.minAreaRect(body * 1000.0)
+    cx, cy, rw, rh = cx / 1000.0, cy / 1000.0, rw / 1000.0, rh / 1000.0
+    long_m, short_m = max(rw, rh), min(rw, rh)
+    if long_m < cfg.min_long_m or short_m < cfg.min_short_m:
+        return Hollowness(top, long_m, short_m, 1.0, 0.0)
+    t = np.radians(ang)
+    ax = np.array([np.cos(t), np.sin(t)], np.float32)
+    ay = np.array([-np.sin(t), np.cos(t)], np.float32)
+    hx, hy = rw / 2.0 - cfg.inset_m, rh / 2.0 - cfg.inset_m
+    # Candidate pixels: the mask's image box grown by a margin holds every pixel whose point lies inside
+    # its footprint (the floor is seen through the rim's opening, within the rim's own image outline).
+    ys, xs = np.nonzero(mask)
+    my = max(4, (int(ys.max()) - int(ys.min())) // 10)
+    mx = max(4, (int(xs.max()) - int(xs.min())) // 10)
+    y0, y1 = max(0, int(ys.min()) - my), min(mask.shape[0], int(ys.max()) + my + 1)
+    x0, x1 = max(0, int(xs.min()) - mx), min(mask.shape[1], int(xs.max()) + mx + 1)
+    sab = ab[y0:y1, x0:x1].reshape(-1, 2)
+    sh = h[y0:y1, x0:x1].reshape(-1)
+    sv = valid[y0:y1, x0:x1].reshape(-1)
+    sm = mask[y0:y1, x0:x1].reshape(-1)
+    d = sab - np.array([cx, cy], np.float32)
+    u, v = d @ ax, d @ ay
+    inside = sv & (np.abs(u) < hx) & (np.abs(v) < hy)
+    if not inside.any():
+        return Hollowness(top, long_m, short_m, 0.0, 0.0)
+    nx, ny = max(1, int(2 * hx / cfg.cell_m)), max(1, int(2 * hy / cfg.cell_m))
+    ix = np.clip(((u[inside] + hx) / cfg.cell_m).astype(np.int64), 0, nx - 1)
+    iy = np.clip(((v[inside] + hy) / cfg.cell_m).astype(np.int64), 0, ny - 1)
+    cell = iy * nx + ix
+    seen = np.bincount(cell, minlength=nx * ny) > 0
+    near_top = sm[inside] & (sh[inside] >= top - max(0.008, 0.25 * top))
+    low = sh[inside] < 0.4 * top
+    n_seen = max(int(seen.sum()), 1)
+    cover = int((np.bincount(cell[near_top], minlength=nx * ny) > 0).sum()) / n_seen
+    floor = int((np.bincount(cell[low], minlength=nx * ny) > 0).sum()) / n_seen
+    return Hollowness(top, long_m, short_m, cover, floor)
+
+
+def is_hollow(m: Hollowness | None, cfg: HollowConfig) -> bool:
+    return (m is not None and m.long_m >= cfg.min_long_m and m.short_m >= cfg.min_short_m
+            and m.cover < cfg.max_cover and m.floor > cfg.min_floor)
+
+
+def mark_hollow(ctx: FrameContext, segments: list[Segment], h: np.ndarray,
+                cfg: HollowConfig | None = None) -> list[Segment]:
+    """``segments`` with ``kind_hint="tray"`` on every unhinted mask that is shaped like a tray."""
+    cfg = cfg or HollowConfig()
+    todo = [i for i, s in enumerate(segments) if s.kind_hint is None]
+    if not todo or ctx.support_plane is None:
+        return segments
+    basis = plane_basis(ctx.support_plane).astype(np.float32)
+    ab = ctx.points_camera.astype(np.float32) @ basis[:2].T
+    valid = np.isfinite(h) & np.isfinite(ab).all(axis=-1)
+    out = list(segments)
+    for i in todo:
+        m = measure_hollow(ab, h, valid, segments[i].mask, cfg)
+        if is_hollow(m, cfg):
+            assert m is not None
+            log.info("mask %d is hollow (rim %.0f mm, %.0f x %.0f mm, cover %.2f, floor %.2f): a tray", i,
+                     m.top_m * 1000, m.long_m * 1000, m.short_m * 1000, m.cover, m.floor)
+            out[i] = replace(segments[i], kind_hint="tray")
+    return out

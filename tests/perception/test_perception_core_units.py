@@ -9,7 +9,7 @@ from plantorv.errors import PerceptionError
 from plantorv.model.camera import CameraIntrinsics
 from plantorv.model.frame import RGBDFrame
 from plantorv.model.rig import RGBDRig
-from plantorv.perception.annotators.heuristic import Properties, score_label
+from plantorv.perception.annotators.heuristic import MIN_SCORE, Properties, score_label
 from plantorv.perception.base import FrameContext, Segment
 from plantorv.perception.color import mask_color, name_lab, rgb_to_lab
 from plantorv.perception.filters import FilterConfig, apply_filters
@@ -113,6 +113,17 @@ def test_label_scoring_tells_apart_by_size_shape_and_noun() -> None:
         == "Small blue Lego block"
     assert score_label("Red tray", small_blue) < 0
 
+
+
+def test_a_shaded_white_side_still_matches_a_white_label_unless_grey_is_listed() -> None:
+    # The lower block of a stack shows only a shaded side: it reads grey.
+    shaded = Properties("grey", 0.6, "block", "small", 0.05)
+    labels = ["white block", "yellow block", "white bottle"]
+    assert max(labels, key=lambda lb: score_label(lb, shaded)) == "white block"
+    assert score_label("white block", shaded) >= MIN_SCORE
+    assert max([*labels, "grey block"], key=lambda lb: score_label(lb, shaded)) == "grey block"
+    assert score_label("yellow block", shaded) < 0  # a chromatic name is still a contradiction
+    assert score_label("white block", Properties("black", 0.6, "block", "small", 0.05)) < 0  # not neighbours
 
 def _ctx(depth: np.ndarray) -> FrameContext:
     h, w = depth.shape

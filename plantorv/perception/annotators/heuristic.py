@@ -14,6 +14,7 @@
 
   ======================  =========================================================================
   colour words            +3 when it names our colour (+2 when it names several, ours among them),
+                          +1 when it names a neighbouring achromatic one (white/grey, grey/black),
                           −3 when it names only other colours
   shape words             +2 same shape family (block: block/brick/lego/cube/tower; tray: tray/bin/
                           basket/container; cylinder: cylinder/bottle/cup/can/mug; box: box/carton/
@@ -69,6 +70,10 @@ SMALL_MAX_M = 0.06
 # One kind of evidence (a shape word alone) is not enough to claim a label: the robot's grey cylindrical
 # base must not become the only cylinder in the list.
 MIN_SCORE = 2.25
+# Lightness depends on the light a face gets: the shaded side of a white object is as dark as the lit top
+# of a grey one, and the lower block of a stack shows only a side. Neighbouring achromatic names are
+# therefore weak evidence rather than a contradiction; a label naming our own colour still wins.
+ACHROMATIC_NEIGHBOURS = frozenset({frozenset(("white", "grey")), frozenset(("grey", "black"))})
 
 
 def _words(text: str) -> list[str]:
@@ -135,6 +140,8 @@ def score_label(label: str, props: Properties) -> float:
     if colours:
         if props.color in colours:
             score += 3.0 if len(set(colours)) == 1 else 2.0
+        elif any(frozenset((props.color, c)) in ACHROMATIC_NEIGHBOURS for c in colours):
+            score += 1.0
         else:
             score -= 3.0
     families = {f for f, ws in SHAPE_WORDS.items() if wset & ws}

@@ -26,6 +26,8 @@
 8. A block in a tray of its own colour that still ended up in the tray's label (depth-continuous with the
    wall behind it) is cut out by height: in the table plane, a tray's points well above its floor that
    form a patch much wider than a wall are an object standing on the floor (:mod:`geometric_instray`).
+9. A stack of one colour is cut where its upward-facing points show a second top face a block's height
+   below the first (:mod:`geometric_stacks`).
 """
 
 from __future__ import annotations
@@ -43,6 +45,7 @@ from plantorv.perception.plane import fit_support_plane, heights, plane_basis
 from plantorv.perception.segmenters.geometric_chroma import chroma_distance as _chroma_distance
 from plantorv.perception.segmenters.geometric_chroma import chromaticity as _chromaticity
 from plantorv.perception.segmenters.geometric_instray import split_standing
+from plantorv.perception.segmenters.geometric_stacks import split_stacks
 from plantorv.perception.segmenters.geometric_trays import absorb_rim_pieces, enclosed_regions
 
 log = get_logger("perception")
@@ -135,6 +138,7 @@ class GeometricSegmenter:
         labels = enclosed_regions(labels, h, chroma, cfg, kinds, ab)
         labels = absorb_rim_pieces(labels, h, chroma, cfg, kinds, ab)
         labels = split_standing(labels, h, cfg, kinds, ab, depth_edges)
+        labels = split_stacks(labels, h, ctx.points_camera, plane, kinds, fragment)
 
         segs: list[Segment] = []
         ids = np.unique(labels)

@@ -1,0 +1,104 @@
+"""Stacks of one colour: split a mask at the top faces it shows at more than one height.
+
+Two blocks of the same colour stacked are depth-continuous down their front faces and have no colour
+edge between them, so the cuts of :mod:`geometric` leave them one mask. But a top face is upward-facing
+and level: where the upper block is smaller than the lower one, or turned on it, a strip of the lower
+block's top shows beside it, at a height a whole block below the top. A mask whose upward-facing points
+form two such levels (each a sizeable patch, the lower at least a block's height above the table, the two
+a block's height apart) is cut by height: points up to the lower level (its top face and side faces) are
+the lower object, the rest the upper one. Levels are found on a 5 mm height histogram of the
+upward-facing points. Trays are left alone (their floor and rim are two levels by design).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+
+from plantorv.model.scene import Plane
+
+UP_COS = 0.95  # |normal · plane normal| above which a point faces up (18°)
+MIN_LEVEL_M = 0.025  # a block is at least this tall: the lower level lies this far above the table
+MIN_GAP_M = 0.025  # and the upper this far above the lower
+BIN_M = 0.005
+STEP_PX = 3  # half-width of the central differences for normals (1080p; scaled with the image)
+LEVEL_FRAC = 4e-5  # a level needs this fraction of the image in upward-facing points
+
+
+def up_facing(points: np.ndarray, plane: Plane, k: int) -> np.ndarray:
+    """(H, W) bool for an image patch: the surface at each pixel faces up (normals from central
+    differences ``k`` pixels apart; the ``k``-pixel border is False)."""
+    p = points.astype(np.float32)
+    du = np.full_like(p, np.nan)
+    dv = np.full_like(p, np.nan)
+    du[:, k:-k] = p[:, 2 * k:] - p[:, : -2 * k]
+    dv[k:-k] = p[2 * k:] - p[: -2 * k]
+    n = np.cross(du, dv)
+    norm = np.linalg.norm(n, axis=-1)
+    with np.errstate(invalid="ignore"):
+        cos = np.abs(n @ np.asarray(plane.normal, np.float32)) / np.maximum(norm, 1e-12)
+        return np.asarray(np.isfinite(cos) & (cos > UP_COS))
+
+
+def _levels(hv: np.ndarray, min_px: int) -> list[float]:
+    """Heights of the level patches among upward-facing heights ``hv`` (lowest first)."""
+    if hv.size < min_px:
+        return []
+    edges = np.arange(0.0, float(hv.max()) + 2 * BIN_M, BIN_M)
+    hist, _ = np.histogram(hv, bins=edges)
+    # A face spans two bins at most (noise ~1–2 mm); sum neighbours so a face split by a bin edge counts whole.
+    pair = hist[:-1] + hist[1:]
+    levels: list[float] = []
+    i = 0
+    while i < pair.size:
+        if pair[i] >= min_px and (i + 1 >= pair.size or pair[i] >= pair[i + 1]):
+            sel = hv[(hv >= edges[i]) & (hv < edges[i + 2])]
+            levels.append(float(np.median(sel)))
+            i += 2
+        else:
+            i += 1
+    return levels
+
+
+def split_stacks(labels: np.ndarray, h: np.ndarray, points: np.ndarray, plane: Plane, kinds: dict[int, str],
+                 fragment: int) -> np.ndarray:
+    """Cut every non-tray label whose top faces show two levels a block apart into two labels."""
+    hh, ww = labels.shape
+    min_px = max(8, int(LEVEL_FRAC * hh * ww))
+    step = max(1, round(STEP_PX * ww / 1920))
+    out = labels.copy()
+    nxt = int(labels.max()) + 1
+    slices = ndimage.find_objects(labels)
+    for k, sl in enumerate(slices, start=1):
+        if sl is None or kinds.get(k) == "tray":
+            continue
+        m = labels[sl] == k
+        hs = h[sl]
+        ok = m & np.isfinite(hs)
+        if int(ok.sum()) < 2 * fragment:
+            continue
+        # Normals only where needed: the label's box grown by the difference step.
+        y0, y1 = max(0, sl[0].start - step), min(hh, sl[0].stop + step)
+        x0, x1 = max(0, sl[1].start - step), min(ww, sl[1].stop + step)
+        up = up_facing(points[y0:y1, x0:x1], plane, step)
+        up = up[sl[0].start - y0: up.shape[0] - (y1 - sl[0].stop), sl[1].start - x0: up.shape[1] - (x1 - sl[1].stop)]
+        upv = hs[ok & up]
+        levels = [lv for lv in _levels(upv, min_px) if lv >= MIN_LEVEL_M]
+        if len(levels) < 2:
+            continue
+        low, high = levels[-2], levels[-1]
+        if high - low < MIN_GAP_M:
+            continue
+        cut = low + 0.3 * (high - low)  # above the lower top face's noise, below the upper block's foot
+        lower = ok & (hs <= cut)
+        upper = ok & (hs > cut)
+        if int(lower.sum()) < fragment or int(upper.sum()) < fragment:
+            continue
+        # Pixels of the mask without depth go with the nearer part.
+        seeds = np.where(lower, 1, np.where(upper, 2, 0)).astype(np.int32)
+        _, idx = ndimage.distance_transform_edt(seeds == 0, return_indices=True)
+        part = seeds[idx[0], idx[1]]
+        region = out[sl]
+        region[m & (part == 1)] = nxt
+        nxt += 1
+    return out

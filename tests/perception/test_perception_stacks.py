@@ -1,0 +1,52 @@
+"""Stacks of one colour (:mod:`plantorv.perception.segmenters.geometric_stacks`): where the lower block's
+top shows beside the upper one, the stack is two objects; a single tall block is not cut.
+
+Before this step the white-on-white and green-on-green stacks of random scenes 1 and 38 were one mask.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from plantorv.model.frame import RGBDFrame
+from plantorv.perception.pipeline import perceive
+from plantorv.perception.simcheck import score
+from plantorv.sim.groundtruth import ground_truth
+from plantorv.sim.objects import PALETTE, SimObject
+from plantorv.sim.render import RenderSettings, render
+from plantorv.sim.rig import default_rig
+from plantorv.sim.world import World
+
+
+def _block(oid: str, color: str, side: float, height: float) -> SimObject:
+    return SimObject(id=oid, name=f"{color} block", kind="block", color=color, rgb=PALETTE[color],
+                     size_m=(side, side, height), x=0.0, y=0.0)
+
+
+def _perceive(w: World, scale: float) -> tuple[dict[str, str], int]:
+    rig = default_rig(scale)
+    settings = RenderSettings(seed=3, aruco=False)
+    res = render(w, rig, settings)
+    truth = ground_truth(w, rig, res, settings)
+    scene = perceive(RGBDFrame(rig=rig, rgb=res.rgb, depth=res.depth, name=w.name), labels=w.labels)
+    sc = score(scene, truth)
+    return {m.gt_id: (scene.get(m.pred_id).tag if m.pred_id else "") for m in sc.matches}, len(scene.objects)
+
+
+@pytest.mark.parametrize(("color", "scale", "yaw"), [("white", 1.0, 0.2), ("green", 0.5, 0.0), ("red", 0.5, 0.35)])
+def test_a_stack_of_one_colour_is_two_objects(color: str, scale: float, yaw: float) -> None:
+    w = World(name="stack")
+    w.add(_block("low", color, 0.06, 0.05), 0.30, 0.05, 0.1)
+    w.add(_block("high", color, 0.042, 0.04), 0.302, 0.051, 0.1 + yaw)
+    w.add(_block("other", "blue", 0.04, 0.04), 0.30, -0.12, 0.0)
+    tags, n = _perceive(w, scale)
+    assert tags == {"low": f"{color} block", "high": f"{color} block", "other": "blue block"}, tags
+    assert n == 3
+
+
+def test_a_single_tall_block_is_not_cut() -> None:
+    w = World(name="tall")
+    w.add(_block("tall", "yellow", 0.05, 0.06), 0.30, 0.05, 0.3)
+    w.add(_block("other", "blue", 0.04, 0.04), 0.30, -0.12, 0.0)
+    tags, n = _perceive(w, 0.5)
+    assert tags == {"tall": "yellow block", "other": "blue block"} and n == 2, tags

@@ -50,3 +50,15 @@ def test_a_single_tall_block_is_not_cut() -> None:
     w.add(_block("other", "blue", 0.04, 0.04), 0.30, -0.12, 0.0)
     tags, n = _perceive(w, 0.5)
     assert tags == {"tall": "yellow block", "other": "blue block"} and n == 2, tags
+
+
+@pytest.mark.parametrize("top", ["orange", "pink"])
+def test_a_black_block_under_another_is_its_own_object(top: str) -> None:
+    # Black plastic returns depth only in patches; those pixels once joined the block resting on it.
+    w = World(name="black")
+    w.add(_block("black", "black", 0.045, 0.04), 0.26, 0.10, 0.2)
+    w.add(_block("up", top, 0.045, 0.045), 0.262, 0.101, 0.3)
+    w.add(_block("other", "blue", 0.04, 0.04), 0.30, -0.12, 0.0)
+    tags, n = _perceive(w, 1.0)
+    assert tags == {"black": "black block", "up": f"{top} block", "other": "blue block"}, tags
+    assert n == 3

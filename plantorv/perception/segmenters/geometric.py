@@ -68,6 +68,9 @@ class GeometricConfig:
     # pieces merge; pieces around one floor form one tray): above the change a specular highlight makes
     # between a lit top and a side face (~0.07), below the closest palette pair (orange/brown ~0.11).
     same_color_chroma: float = 0.09
+    # Linear intensity, relative to the table's, below which a pixel is a dark surface (black plastic:
+    # ~0.01–0.03) rather than a shaded face of a coloured one.
+    dark_intensity: float = 0.05
     tray_floor_ratio: float = 0.1  # enclosed area / rim area above which a component is a tray
     tray_min_top_m: float = 0.015
     # A piece next to a tray floor whose top face is a filled patch at least this wide stands in the tray
@@ -125,11 +128,13 @@ class GeometricSegmenter:
         keep = np.zeros(n, dtype=bool)
         keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= fragment
         labels = np.where(keep[labels], labels, 0).astype(np.int32)
-        # Cut pixels and dropped fragments rejoin a neighbour; pixels without depth only one of their colour
-        # (the black lower block of a stack must not be swallowed by the block on top of it).
-        labels = _assign_nearest(labels, cand & valid)
+        # Cut pixels and dropped fragments rejoin a neighbour; pixels without depth, and very dark ones,
+        # only one of their colour (the black lower block of a stack, whose depth is patchy, must not be
+        # swallowed by the block on top of it).
+        dark = chroma[..., 2] < cfg.dark_intensity * float(ref[2])
+        labels = _keep_dark_apart(labels, _assign_nearest(labels, cand & valid), dark)
         labels = _join_same_color(labels, _assign_nearest(labels, cand), chroma, cfg)
-        labels = _label_orphans(labels, cand, valid & (h > cfg.min_height_m), fragment)
+        labels = _label_orphans(labels, cand, valid & (h > cfg.min_height_m), fragment, h)
         labels = _merge_continuous(labels, depth, chroma, cfg)
 
         kinds: dict[int, str] = {}
@@ -307,6 +312,22 @@ def _join_same_color(labels: np.ndarray, proposed: np.ndarray, feat: np.ndarray,
     return out
 
 
+def _keep_dark_apart(labels: np.ndarray, proposed: np.ndarray, dark: np.ndarray) -> np.ndarray:
+    """``proposed`` (labels grown over unlabelled pixels), except that a dark pixel does not join a label
+    that is not dark itself: those pixels stay free to form the dark object they belong to."""
+    new = (proposed != labels) & (proposed > 0)
+    if not (new & dark).any():
+        return proposed
+    n = int(proposed.max()) + 1
+    seeds = labels > 0
+    dark_share = np.bincount(labels[seeds], weights=dark[seeds].astype(np.float64), minlength=n)
+    size = np.bincount(labels[seeds], minlength=n)
+    dark_label = dark_share > 0.5 * np.maximum(size, 1)
+    out = proposed.copy()
+    out[new & dark & ~dark_label[proposed]] = 0
+    return out
+
+
 def _depth_field_of_view(valid: np.ndarray) -> np.ndarray:
     """The part of the colour image the depth camera covers: the convex hull of the pixels with depth.
     Outside it a missing depth says nothing about the surface."""
@@ -318,15 +339,21 @@ def _depth_field_of_view(valid: np.ndarray) -> np.ndarray:
     return fov.astype(bool)
 
 
-def _label_orphans(labels: np.ndarray, cand: np.ndarray, high: np.ndarray, min_area: int) -> np.ndarray:
+def _label_orphans(labels: np.ndarray, cand: np.ndarray, high: np.ndarray, min_area: int,
+                   h: np.ndarray | None = None) -> np.ndarray:
     """Candidate pieces that received no label at all (e.g. a black object whose depth is mostly
     missing, so every core fragment was too small) become objects of their own — if some of their
-    pixels do have depth above the table (a dark background region without depth has none)."""
+    pixels do have depth above the table (a dark background region without depth has none), or if
+    they hold up an object: a black block under another shows only side faces without any depth, but
+    the object resting on it touches it and floats a block's height above the table."""
     orphan = (cand & (labels == 0)).astype(np.uint8)
     n, lab, stats, _ = cv2.connectedComponentsWithStats(orphan, connectivity=8)
     raised = np.bincount(lab[high & (orphan > 0)], minlength=n)
     area = stats[:, cv2.CC_STAT_AREA]
     ok = (area >= min_area) & (raised >= np.maximum(3, 0.02 * area))
+    if h is not None:
+        for i in np.flatnonzero(~ok[1:] & (area[1:] >= min_area)) + 1:
+            ok[i] = _holds_up(lab, int(i), stats[i], labels, h)
     big = np.flatnonzero(ok[1:]) + 1
     if big.size == 0:
         return labels
@@ -336,3 +363,29 @@ def _label_orphans(labels: np.ndarray, cand: np.ndarray, high: np.ndarray, min_a
     sel = lut[lab] > 0
     out[sel] = lut[lab][sel]
     return out
+
+
+HOLDS_UP_MIN_M = 0.02  # the lowest visible point of an object resting on a hidden support is this high
+
+
+def _holds_up(lab: np.ndarray, i: int, stat: np.ndarray, labels: np.ndarray, h: np.ndarray) -> bool:
+    """Does orphan piece ``i`` touch, from below in the image, a labelled object whose visible body
+    floats above the table (so something it rests on is there)?"""
+    x, y, w, hh = (int(v) for v in stat[:4])
+    y0, y1 = max(0, y - 3), min(lab.shape[0], y + hh + 3)
+    x0, x1 = max(0, x - 3), min(lab.shape[1], x + w + 3)
+    piece = lab[y0:y1, x0:x1] == i
+    ring = cv2.dilate(piece.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool) & ~piece
+    touching = np.unique(labels[y0:y1, x0:x1][ring])
+    ys = np.nonzero(piece)[0]
+    piece_mid = float(ys.mean())
+    for k in touching[touching > 0]:
+        m = labels == k
+        hv = h[m]
+        hv = hv[np.isfinite(hv)]
+        if hv.size < 20:
+            continue
+        above = float(np.nonzero(m)[0].mean()) < piece_mid  # the object sits higher in the image
+        if above and float(np.percentile(hv, 5)) >= HOLDS_UP_MIN_M:
+            return True
+    return False

@@ -179,10 +179,11 @@ class RunMotion(py_trees.behaviour.Behaviour):
             if self.ctx.belief is None:
                 raise _Failure("no scene: execution needs the scene to compute targets")
             start = robot.tcp_pose() if self._primitive is None else self._primitive.end_pose
+            cfg = primitives.for_arm(self.ctx.motion, robot.limits, robot.T_world_base)  # this arm's shoulder
             if self._primitive is None:
                 # Check the whole action first (grasp yaw, a free place spot), so it fails before the arm moves.
-                primitives.preview(self.ctx.belief.copy(), self._steps, start, self.ctx.motion)
-            self._primitive = primitives.build(self.ctx.belief, self._steps.pop(0), start, self.ctx.motion)
+                primitives.preview(self.ctx.belief.copy(), self._steps, start, cfg)
+            self._primitive = primitives.build(self.ctx.belief, self._steps.pop(0), start, cfg)
             self.record.primitives.append(self._primitive)
             self._queue = list(self._primitive.waypoints)
         wp = self._queue.pop(0)

@@ -19,7 +19,6 @@ import numpy as np
 from plantorv.errors import ExecutionError
 from plantorv.execution.clearance import (
     FINGER_CLEARANCE_M,
-    OBJECT_CLEARANCE_M,
     Obstacle,
     finger_footprints,
     first_hit,
@@ -27,13 +26,20 @@ from plantorv.execution.clearance import (
     pose_footprint,
 )
 from plantorv.execution.robot import GRIPPER_MAX_WIDTH_M
-from plantorv.execution.targets import GRIP_CLEARANCE_M, TRAY_WALL_M, Belief, ObjectPose, wrap_yaw, yaw_period
+from plantorv.execution.targets import Belief, ObjectPose, wrap_yaw, yaw_period
+from plantorv.geometry.placing import (  # noqa: F401  (the tray search is shared with knowledge's room(T))
+    MIN_GRIP_MARGIN_M,
+    SLOT_GAP_M,
+    SPOT_STEP_M,
+    Held,
+    Tray,
+    openings,
+    place_at,
+    tray_search,
+)
 
-SPOT_STEP_M = 0.004  # candidate spacing
 REGION_EDGE_MARGIN_M = 0.01  # keep the centre this far inside a region's disc (re-perception error)
-MIN_GRIP_MARGIN_M = 0.005  # the stroke must exceed the object by this much
 LOOKAHEAD_M = 0.15  # obstacles farther than this beyond a search area are ignored
-SLOT_GAP_M = 0.012  # extra gap between tray cells, so neighbours stay apart in the next photo
 
 
 @dataclass(frozen=True, slots=True)
@@ -52,15 +58,6 @@ class Spot:
     opening_m: float
 
 
-def openings(across_m: float) -> list[float]:
-    """Openings to try, widest first; none when the object does not fit the stroke."""
-    if across_m > GRIPPER_MAX_WIDTH_M - MIN_GRIP_MARGIN_M:
-        return []
-    wide = min(across_m + GRIP_CLEARANCE_M, GRIPPER_MAX_WIDTH_M)
-    narrow = min(across_m + GRIP_CLEARANCE_M / 2.0, GRIPPER_MAX_WIDTH_M)
-    return [wide] if narrow >= wide - 1e-6 else [wide, narrow]
-
-
 def _names(hits: list[Obstacle]) -> str:
     seen: dict[str, None] = {}
     for h in hits:
@@ -72,8 +69,9 @@ def choose_grasp(belief: Belief, symbol: str, tip_z: float) -> Grasp:
     """The first yaw (and opening) whose fingers clear every neighbour and tray wall at ``tip_z``."""
     me = belief.pose_of(symbol)
     yaws = [(me.yaw_rad, me.width_m)]
-    if yaw_period(me.length_m, me.width_m) < math.pi:  # near-square: the other two faces too
+    if yaw_period(me.length_m, me.width_m) < math.pi:  # near-square: the other two faces too, least wrist turn first
         yaws.append((wrap_yaw(me.yaw_rad + math.pi / 2, math.pi), me.length_m))
+        yaws.sort(key=lambda ya: abs(ya[0]))
     obs = obstacles(belief.poses.values(), {me.scene_id}, me.xy, GRIPPER_MAX_WIDTH_M)
     hits: list[Obstacle] = []
     for yaw, across in yaws:
@@ -105,21 +103,13 @@ class _Search:
         self.obs = obstacles(belief.poses.values(), {self.me.scene_id}, center, extent_m + LOOKAHEAD_M)
         self.hits: list[Obstacle] = []
 
+    def held(self) -> Held:
+        me = self.me
+        return Held(me.length_m, me.width_m, me.kind == "cylinder", self.across, self.offset, self.bottom_z, self.tip_z)
+
     def try_spot(self, x: float, y: float, base_yaw: float) -> Spot | None:
-        for tool_yaw in (base_yaw, base_yaw + math.pi / 2):
-            obj_yaw = tool_yaw - self.offset
-            body = pose_footprint(self.me, x, y, obj_yaw)
-            hit = first_hit([body], self.obs, self.bottom_z + 1e-3, OBJECT_CLEARANCE_M)
-            if hit is not None:
-                self.hits.append(hit)
-                continue  # a quarter turn changes only a non-square body's outline; try it anyway
-            for opening in openings(self.across) or [GRIPPER_MAX_WIDTH_M]:
-                fingers = finger_footprints(x, y, tool_yaw, self.across / 2.0, opening / 2.0)
-                hit = first_hit(fingers, self.obs, self.tip_z, FINGER_CLEARANCE_M)
-                if hit is None:
-                    return Spot(x, y, tool_yaw, obj_yaw, opening)
-                self.hits.append(hit)
-        return None
+        p = place_at(self.held(), x, y, base_yaw, self.obs, self.hits)
+        return None if p is None else Spot(p.x, p.y, p.tool_yaw, p.object_yaw, p.opening_m)
 
     def first(self, spots: Iterator[tuple[float, float]], base_yaw: float) -> Spot | None:
         for x, y in spots:
@@ -134,44 +124,15 @@ def _squared(tool_yaw: float, base: float) -> float:
     return base + round((tool_yaw - base) / (math.pi / 2)) * (math.pi / 2)
 
 
-def _slot_centres(inner_half_m: float, me: ObjectPose, across_m: float) -> list[float]:
-    """Centres (along the tray's long axis) of equal cells that each hold one object and its fingers."""
-    # Fingers close across the tray's short axis (the spot check verifies that), so along the long axis a
-    # cell needs the object, the object clearance and a margin for the next photo to see a gap.
-    cell = max(me.length_m, me.width_m) + 2 * OBJECT_CLEARANCE_M + SLOT_GAP_M
-    k = int(2 * inner_half_m // cell) if cell > 0 else 0
-    if k < 2:
-        return []
-    step = 2 * inner_half_m / k
-    return [-inner_half_m + (i + 0.5) * step for i in range(k)]
-
-
 def tray_spot(belief: Belief, symbol: str, tray_symbol: str, bottom_z: float, grasp_depth_m: float, tool_yaw: float) -> Spot:
     tray = belief.pose_of(tray_symbol)
     search = _Search(belief, symbol, bottom_z, grasp_depth_m, tray.xy, tray.length_m / 2.0)
-    ax = np.array([math.cos(tray.yaw_rad), math.sin(tray.yaw_rad)])
-    ay = np.array([-ax[1], ax[0]])
-    half = min(search.me.width_m, search.me.length_m) / 2.0 + OBJECT_CLEARANCE_M
-    hu = max(tray.length_m / 2.0 - TRAY_WALL_M - half, 0.0)
-    hv = max(tray.width_m / 2.0 - TRAY_WALL_M - half, 0.0)
-    us = np.linspace(-hu, hu, max(2, int(2 * hu / SPOT_STEP_M) + 1)) if hu > 0 else np.zeros(1)
-    vs = sorted(np.linspace(-hv, hv, max(2, int(2 * hv / SPOT_STEP_M) + 1)) if hv > 0 else np.zeros(1), key=abs)
-
-    def spots() -> Iterator[tuple[float, float]]:
-        if belief.tray_arrivals.get(tray_symbol, 2) <= 1:
-            yield tray.xy  # the only object the plan puts here: the middle, away from every wall
-        # Slot centres first: the floor's long axis cut into as many equal cells as objects of this
-        # size (with finger room) fit, so objects stand well apart and off the walls — a later photo
-        # then separates them easily, and the tray keeps room for the next one. Then the fine grid.
-        for u in _slot_centres(tray.length_m / 2.0 - TRAY_WALL_M, search.me, search.across):
-            p = np.array(tray.xy) + u * ax
-            yield float(p[0]), float(p[1])
-        for u in us:
-            for v in vs:
-                p = np.array(tray.xy) + u * ax + v * ay
-                yield float(p[0]), float(p[1])
-
-    spot = search.first(spots(), _squared(tool_yaw, tray.yaw_rad))
+    # The only object the plan puts here goes to the middle; otherwise cells along the long axis, then
+    # a fine grid (plantorv.geometry.placing.tray_candidates), so the tray keeps room for the next one.
+    found = tray_search(Tray(tray.xy[0], tray.xy[1], tray.length_m, tray.width_m, tray.yaw_rad), search.held(), search.obs,
+                        _squared(tool_yaw, tray.yaw_rad), centre_first=belief.tray_arrivals.get(tray_symbol, 2) <= 1,
+                        hits=search.hits)
+    spot = None if found is None else Spot(found.x, found.y, found.tool_yaw, found.object_yaw, found.opening_m)
     if spot is None:
         t = pose_footprint(tray)
         inside = [sid for sid, p in belief.poses.items() if sid not in (tray.scene_id, search.me.scene_id) and t.contains_point(*p.xy)]

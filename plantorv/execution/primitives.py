@@ -1,10 +1,14 @@
 """Motion primitives with one fixed, inspectable shape.
 
-pick:  open → rise (to transit height) → traverse → approach (straight down to approach height)
+pick:  open → rise (to transit height) → [via] → traverse → approach (straight down to approach height)
        → descend (slow) → close → retreat (straight up)
-place: rise → traverse → approach → descend (slow) → open → retreat
+place: rise → [via] → traverse → approach → descend (slow) → open → retreat
 
-Every move keeps the tool pointing straight down. ``describe`` prints the waypoint list, which is what
+Every move is a straight line (ur_rtde's moveL) and keeps the tool pointing straight down. A traverse
+whose line would pass within ``MotionConfig.reach_min_m`` + ``VIA_MARGIN_M`` of the shoulder axis (where
+the arm meets a singularity or its own base) goes round it instead: "via" waypoints at transit height
+on the far side of the axis' neighbourhood, so every leg stays outside the inner radius, and the
+traverse height clears every leg's corridor. ``describe`` prints the waypoint list, which is what
 a dry run shows and what the robot receives.
 """
 
@@ -19,8 +23,11 @@ from plantorv.errors import ExecutionError
 from plantorv.execution import placement
 from plantorv.execution.clearance import obstacles
 from plantorv.execution.poses import TcpPose, Waypoint
+from plantorv.execution.safety import SafetyLimits
 from plantorv.execution.targets import Belief, ObjectPose
+from plantorv.geometry.placing import FINGER_DEPTH_M, TRAY_DROP_M
 from plantorv.model.base import Frozen
+from plantorv.model.transform import Transform
 from plantorv.planning.plan import MotionStep
 from plantorv.sim.objects import Footprint
 
@@ -31,12 +38,26 @@ ROBOTIQ_2F85_TCP_OFFSET_M = 0.174
 class MotionConfig(Frozen):
     transit_z_m: float = 0.16  # height of every traverse (a UR3 with a 2F-85 reaches 0.45 m out at this height)
     approach_m: float = 0.08  # start of the straight vertical part above the target
-    finger_depth_m: float = 0.015  # how far below an object's top the fingertips close
+    finger_depth_m: float = FINGER_DEPTH_M  # how far below an object's top the fingertips close
     place_gap_m: float = 0.004  # release this far above the support (blocks, table)
-    tray_drop_m: float = 0.01  # release this far above a tray floor
+    tray_drop_m: float = TRAY_DROP_M  # release this far above a tray floor (knowledge's room(T) assumes it)
     descend_speed_scale: float = 0.3
     tcp_offset_m: float = ROBOTIQ_2F85_TCP_OFFSET_M
     reach_m: tuple[float, float] = (0.16, 0.46)  # where free table spots are searched
+    # The arm's shoulder axis in the plan frame and the safety layer's inner radius around it, which
+    # traverses go round (see for_arm: a second arm stands elsewhere).
+    shoulder_xy_m: tuple[float, float] = SafetyLimits().shoulder_xy_m
+    reach_min_m: float = SafetyLimits().reach_min_m
+
+
+def for_arm(cfg: MotionConfig, limits: SafetyLimits, T_world_base: Transform | None = None) -> MotionConfig:  # noqa: N803
+    """``cfg`` with the shoulder and inner radius of the arm whose limits and base these are."""
+    sx, sy = limits.shoulder_xy_m
+    if T_world_base is not None:
+        sx, sy = (float(v) for v in T_world_base.apply(np.array([sx, sy, 0.0]))[:2])
+    if (sx, sy) == cfg.shoulder_xy_m and limits.reach_min_m == cfg.reach_min_m:
+        return cfg
+    return cfg.model_copy(update={"shoulder_xy_m": (sx, sy), "reach_min_m": limits.reach_min_m})
 
 
 @dataclass(frozen=True, slots=True)
@@ -99,14 +120,84 @@ def _clear_height(belief: Belief, start_xy: tuple[float, float], end_xy: tuple[f
     return (max(tops) if tops else 0.0) + hanging + TRANSIT_CLEARANCE_M
 
 
+VIA_MARGIN_M = 0.05  # traverses keep this much beyond the inner reach radius from the shoulder axis
+_MAX_VIAS = 3
+
+
+def closest_approach(a: tuple[float, float], b: tuple[float, float], c: tuple[float, float]) -> float:
+    """Distance from ``c`` to the segment ``a``–``b`` (all in the table plane)."""
+    d = np.subtract(b, a)
+    dd = float(d @ d)
+    t = 0.0 if dd < 1e-12 else min(1.0, max(0.0, float(np.subtract(c, a) @ d) / dd))
+    return math.hypot(a[0] + t * d[0] - c[0], a[1] + t * d[1] - c[1])
+
+
+def _legs_clear(route: list[tuple[float, float]], c: tuple[float, float], safe: float) -> bool:
+    # A leg may start or end inside the safe radius (an object close to the base), but not dip below its ends.
+    return all(closest_approach(p, q, c) >= min(safe, math.dist(p, c), math.dist(q, c)) - 1e-3
+               for p, q in zip(route, route[1:], strict=False))
+
+
+def route(start_xy: tuple[float, float], end_xy: tuple[float, float], cfg: MotionConfig) -> list[tuple[float, float]]:
+    """The traverse as points in the table plane: start, any via points, end.
+
+    A straight line is kept unless it passes within ``reach_min_m + VIA_MARGIN_M`` of the shoulder
+    axis; then via points go on the arc round the axis (on the side the line passes), evenly in angle,
+    at a radius that keeps every leg outside that circle."""
+    c = cfg.shoulder_xy_m
+    safe = cfg.reach_min_m + VIA_MARGIN_M
+    direct = [start_xy, end_xy]
+    if _legs_clear(direct, c, safe):
+        return direct
+    a0, a1 = math.atan2(start_xy[1] - c[1], start_xy[0] - c[0]), math.atan2(end_xy[1] - c[1], end_xy[0] - c[0])
+    sweep = (a1 - a0 + math.pi) % (2 * math.pi) - math.pi  # the short way round: the side the line passes
+    if abs(abs(sweep) - math.pi) < 1e-6:
+        # Straight through the axis: both sides are as long; pick one deterministically.
+        sweep = math.pi if math.sin(a0) < 0 else -math.pi
+    r0, r1 = math.dist(start_xy, c), math.dist(end_xy, c)
+    outer = max(r0, r1, cfg.reach_m[1])
+    for n in range(1, _MAX_VIAS + 1):
+        # Two points at radius r, an angle 2h apart, join by a line at r·cos(h) from the axis.
+        floor_r = safe / math.cos(abs(sweep) / (n + 1) / 2.0) + 1e-3
+        for grow in (1.0, 1.1, 1.25):
+            fs = [k / (n + 1) for k in range(1, n + 1)]
+            radii = [max(r0 + f * (r1 - r0), floor_r) * grow for f in fs]
+            if max(radii) > outer:
+                break
+            vias = [(c[0] + r * math.cos(a0 + sweep * f), c[1] + r * math.sin(a0 + sweep * f)) for r, f in zip(radii, fs, strict=True)]
+            out = [start_xy, *vias, end_xy]
+            if _legs_clear(out, c, safe):
+                return out
+    raise ExecutionError(
+        f"the traverse from ({start_xy[0]:.3f}, {start_xy[1]:.3f}) to ({end_xy[0]:.3f}, {end_xy[1]:.3f}) passes "
+        f"{closest_approach(start_xy, end_xy, c):.3f} m from the shoulder axis and no detour within reach keeps "
+        f"{safe:.3f} m from it; move the objects further from the robot's base"
+    )
+
+
+def _route_clear_height(belief: Belief, pts: list[tuple[float, float]], carried: ObjectPose | None, cfg: MotionConfig) -> float:
+    return max(_clear_height(belief, p, q, carried, cfg) for p, q in zip(pts, pts[1:], strict=False))
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
 def _shape(start: TcpPose, x: float, y: float, z: float, yaw: float, cfg: MotionConfig, action: Waypoint,
-           clear_z: float = 0.0) -> list[Waypoint]:
+           clear_z: float = 0.0, vias: list[tuple[float, float]] | None = None) -> list[Waypoint]:
     transit = max(cfg.transit_z_m, z + cfg.approach_m + 0.02, clear_z)
     sx, sy = float(start.position_m[0]), float(start.position_m[1])
     start_yaw = _yaw_of(start)
     above = TcpPose.top_down(x, y, z + cfg.approach_m, yaw)
+    pts = [(sx, sy), *(vias or []), (x, y)]
+    legs = [math.dist(p, q) for p, q in zip(pts, pts[1:], strict=False)]
+    total = sum(legs) or 1.0
+    turn = _wrap(yaw - start_yaw)
+    via_wps = [Waypoint(name="via", kind="move", pose=TcpPose.top_down(vx, vy, transit, start_yaw + turn * sum(legs[:k + 1]) / total))
+               for k, (vx, vy) in enumerate(vias or [])]
     return [
         Waypoint(name="rise", kind="move", pose=TcpPose.top_down(sx, sy, transit, start_yaw)),
+        *via_wps,
         Waypoint(name="traverse", kind="move", pose=TcpPose.top_down(x, y, transit, yaw)),
         Waypoint(name="approach", kind="move", pose=above),
         Waypoint(name="descend", kind="move", pose=TcpPose.top_down(x, y, z, yaw), speed_scale=cfg.descend_speed_scale),
@@ -128,8 +219,9 @@ def pick(belief: Belief, step: MotionStep, start: TcpPose, cfg: MotionConfig) ->
     obj = belief.pose_of(step.object)
     z = obj.top_m[2] - _grasp_depth(obj, cfg)
     grasp = placement.choose_grasp(belief, step.object, z)
+    pts = route(_xy(start), obj.xy, cfg)
     wps = _shape(start, obj.xy[0], obj.xy[1], z, grasp.yaw, cfg, Waypoint(name="close", kind="grip", width_m=0.0),
-                 _clear_height(belief, _xy(start), obj.xy, None, cfg))
+                 _route_clear_height(belief, pts, None, cfg), pts[1:-1])
     wps.insert(0, Waypoint(name="open", kind="release", width_m=grasp.opening_m))
     # The object keeps this turn relative to the tool until it is put down.
     belief.grasp_offsets[obj.scene_id] = grasp.yaw - obj.yaw_rad
@@ -166,8 +258,9 @@ def place(belief: Belief, step: MotionStep, start: TcpPose, cfg: MotionConfig) -
     obj = belief.pose_of(step.object)
     tgt, spot = place_target(belief, step, cfg, _yaw_of(start))  # the object turns with the tool
     z = tgt.bottom_z + obj.height_m - _grasp_depth(obj, cfg)
+    pts = route(_xy(start), (tgt.x, tgt.y), cfg)
     wps = _shape(start, tgt.x, tgt.y, z, spot.tool_yaw, cfg, Waypoint(name="open", kind="release", width_m=spot.opening_m),
-                 _clear_height(belief, _xy(start), (tgt.x, tgt.y), obj, cfg))
+                 _route_clear_height(belief, pts, obj, cfg), pts[1:-1])
     return Primitive("place", step.object, step.target, tuple(wps), place=tgt, yaw_rad=spot.tool_yaw)
 
 

@@ -14,16 +14,17 @@ from dataclasses import dataclass
 from plantorv.errors import RobotError, RobotNotConnectedError, SafetyError
 from plantorv.execution.poses import TcpPose
 from plantorv.execution.safety import SafetyLimits
+from plantorv.geometry.placing import (  # noqa: F401  (2F-85 geometry, shared with knowledge; re-exported)
+    FINGER_PAD_HEIGHT_M,
+    FINGER_PAD_WIDTH_M,
+    FINGER_THICKNESS_M,
+    GRIPPER_MAX_WIDTH_M,
+)
 from plantorv.logs import get_logger
 from plantorv.model.transform import Transform
 
 log = get_logger("execution")
 
-GRIPPER_MAX_WIDTH_M = 0.085  # Robotiq 2F-85 stroke
-# 2F-85 fingertip geometry (the simulator's contact model and execution's clearance checks share it).
-FINGER_PAD_WIDTH_M = 0.022  # pad extent along the tool x axis (across the closing direction)
-FINGER_THICKNESS_M = 0.010  # finger extent along the closing direction, outside the pad face
-FINGER_PAD_HEIGHT_M = 0.02  # how far the pad face reaches up from the fingertip
 
 
 @dataclass(frozen=True, slots=True)
@@ -86,6 +87,8 @@ class Robot(ABC):
         self._require()
         local = self.to_base(pose)
         self.limits.check_pose(local)
+        # The line starts where the arm is now (a moveL sent mid-motion, too): ask the backend.
+        self.limits.check_path(self._tcp_pose(), local)
         s, a = self.limits.clamp_speed(speed, accel)
         self.commands.append(f"moveL {local} v={s:.3f} a={a:.3f}")
         self._move_l(local, s, a)

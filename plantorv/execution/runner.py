@@ -183,11 +183,13 @@ def check_reachable(prims: list[Primitive], limits: SafetyLimits | None = None, 
     tool = primitives.tool_transform(motion or MotionConfig())
     q = np.array(kinematics.UR3_HOME_Q)
     problems = []
+    prev: primitives.TcpPose | None = None
     for prim in prims:
         for wp in prim.waypoints:
             if wp.pose is None:
                 continue
-            why = limits.violation(wp.pose)
+            why = limits.violation(wp.pose) or (limits.path_violation(prev, wp.pose) if prev is not None else None)
+            prev = wp.pose
             if why is None:
                 sol = kinematics.inverse(wp.pose.transform().matrix(), q, tool)
                 if sol is None:

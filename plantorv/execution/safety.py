@@ -1,14 +1,18 @@
 """The one safety layer every robot backend goes through: workspace box, floor, reach annulus, speeds.
 
-:class:`plantorv.execution.robot.Robot` calls :meth:`SafetyLimits.check_pose` and :meth:`clamp_speed`
-in its public methods before the backend's protected implementation runs, so a target outside the
-limits never reaches a controller, whichever backend is used.
+:class:`plantorv.execution.robot.Robot` calls :meth:`SafetyLimits.check_pose`, :meth:`check_path` and
+:meth:`clamp_speed` in its public methods before the backend's protected implementation runs, so a
+target outside the limits never reaches a controller, whichever backend is used. A ``moveL`` is a
+straight line, so its path is checked too: the box, the floor and the outer reach are convex (valid
+endpoints keep the line inside), but a line between two valid points can cut the inner reach circle
+around the shoulder axis, where the real arm meets a singularity or its own base.
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
 from pydantic import model_validator
 
 from plantorv.errors import SafetyError
@@ -65,6 +69,32 @@ class SafetyLimits(Frozen):
         if tilt > self.tool_down_tolerance_deg:
             return f"tool tilted {tilt:.1f} deg from straight down (limit {self.tool_down_tolerance_deg:.1f} deg)"
         return None
+
+    def path_violation(self, start: TcpPose, target: TcpPose) -> str | None:
+        """Why the straight line from ``start`` (where the arm is) to ``target`` is refused, or None.
+
+        Only the inner reach circle can be violated between valid endpoints (the endpoints themselves
+        are :meth:`violation`'s job). A line whose closest approach is its start moves away from the
+        axis and is allowed, so an arm that already stands too close can always back out.
+        """
+        p0, p1 = start.position_m, target.position_m
+        c = np.array(self.shoulder_xy_m, dtype=float)
+        d = p1[:2] - p0[:2]
+        dd = float(d @ d)
+        t = 0.0 if dd < 1e-12 else min(1.0, max(0.0, float((c - p0[:2]) @ d) / dd))
+        if t <= 0.0:
+            return None
+        x, y, z = (float(v) for v in p0 + t * (p1 - p0))
+        r = math.hypot(x - c[0], y - c[1])
+        if r < self.reach_min_m:
+            return (f"the straight line passes {r:.3f} m from the shoulder axis at ({x:.3f}, {y:.3f}, {z:.3f}), "
+                    f"inside the minimum reach {self.reach_min_m:.3f} m")
+        return None
+
+    def check_path(self, start: TcpPose, target: TcpPose) -> None:
+        reason = self.path_violation(start, target)
+        if reason is not None:
+            raise SafetyError(f"refused moveL from {start} to {target}: {reason}; nothing was sent to the robot")
 
     def check_pose(self, pose: TcpPose, what: str = "target") -> None:
         reason = self.violation(pose)

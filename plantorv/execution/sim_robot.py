@@ -1,8 +1,11 @@
 """The simulated robot: a kinematic UR3 with a 2F-85 acting on the synthetic :class:`World`.
 
-Moves are solved with the UR3's inverse kinematics (an unreachable pose is refused), then
-interpolated in joint space over a simulated clock that :meth:`SimRobot.advance` moves forward, so
-a tree runs at full speed in tests. Closing the gripper grasps the top object under the fingers
+A ``moveL`` is a straight line in Cartesian space, as on the real controller: position linear, tool
+orientation by slerp, with a smooth start and stop. The UR3's inverse kinematics is solved along the
+line when the move starts (every few millimetres, each solve seeded with the previous joints), so an
+unreachable target, or a line that leaves the reachable space or crosses a singularity on the way,
+is refused before anything moves; the joints are interpolated between those samples over a
+simulated clock that :meth:`SimRobot.advance` moves forward, so a tree runs at full speed in tests. Closing the gripper grasps the top object under the fingers
 only when the fingertips are inside its height band and it fits the stroke; otherwise the gripper
 reports no object, as a real 2F-85 does.
 """
@@ -15,7 +18,7 @@ import numpy as np
 
 from plantorv.errors import RobotError, SafetyError, SimError
 from plantorv.execution import kinematics
-from plantorv.execution.poses import TcpPose
+from plantorv.execution.poses import TcpPose, matrix_to_rotvec, rotvec_to_matrix
 from plantorv.execution.primitives import ROBOTIQ_2F85_TCP_OFFSET_M
 from plantorv.execution.robot import (
     FINGER_PAD_HEIGHT_M,
@@ -35,6 +38,13 @@ log = get_logger("execution")
 JOINT_SPEED_RAD_S = 1.05  # ur_rtde's moveJ default: a conservative joint speed bound
 GRIPPER_SPEED_M_S = 0.15  # 2F-85 at full speed
 SLIP_REACH_M = (0.18, 0.38)  # where a slipped object may land, from the arm's base axis
+# IK samples along a straight move: joint interpolation between samples this close stays well under a
+# millimetre from the line (tests/execution/test_execution_cartesian.py measures it).
+PATH_STEP_M = 0.01
+PATH_STEP_RAD = math.radians(3.0)
+# Joint change between two samples beyond which the line is taken to cross a singularity (a wrist or
+# shoulder flip the real arm would fault on): normal samples change a joint by a few hundredths.
+MAX_SAMPLE_JOINT_STEP_RAD = 0.5
 
 
 def _yaw(rot: np.ndarray) -> float:
@@ -65,7 +75,7 @@ class SimRobot(Robot):
         self._home_q = np.array(home_q, dtype=float)
         self._t = 0.0
         self._q = self._home_q.copy()
-        self._seg: tuple[np.ndarray, np.ndarray, float, float] | None = None  # q0, q1, t0, t1
+        self._seg: tuple[np.ndarray, float, float] | None = None  # joints along the line (n+1, 6), t0, t1
         self._width = GRIPPER_MAX_WIDTH_M
         self._grip: tuple[float, float, float, float] | None = None  # w0, w1, t0, t1
         self._grip_closing = False
@@ -94,12 +104,14 @@ class SimRobot(Robot):
 
     def _integrate(self) -> None:
         if self._seg is not None:
-            q0, q1, t0, t1 = self._seg
+            qs, t0, t1 = self._seg
             s = 1.0 if t1 <= t0 else min(1.0, (self._t - t0) / (t1 - t0))
             s = s * s * (3.0 - 2.0 * s)  # smooth start and stop
-            self._q = q0 + s * (q1 - q0)
+            u = s * (len(qs) - 1)
+            k = min(int(u), len(qs) - 2)
+            self._q = qs[k] + (u - k) * (qs[k + 1] - qs[k])
             if self._t >= t1:
-                self._q, self._seg = q1.copy(), None
+                self._q, self._seg = qs[-1].copy(), None
             hit = self._finger_collision()
             if hit is not None:
                 # What a real arm does on contact: a protective stop where it is.
@@ -127,15 +139,38 @@ class SimRobot(Robot):
 
     def _move_l(self, pose: TcpPose, speed: float, accel: float) -> None:
         target = pose.transform().matrix()
-        q1 = kinematics.inverse(target, self._q, self._tool)
-        if q1 is None:
+        if kinematics.inverse(target, self._q, self._tool) is None:
             raise SafetyError(f"refused target {pose}: the UR3 has no inverse-kinematics solution there; nothing was sent")
-        # Keep each joint on the short way round from where it is.
-        q1 = self._q + (q1 - self._q + math.pi) % (2 * math.pi) - math.pi
-        dist = float(np.linalg.norm(target[:3, 3] - self._tcp_matrix()[:3, 3]))
+        start = self._tcp_matrix()
+        qs = self._line_joints(start, target, pose)
+        dist = float(np.linalg.norm(target[:3, 3] - start[:3, 3]))
         t_cart = dist / speed + speed / accel if dist > 0 else 0.0
-        t_joint = float(np.max(np.abs(q1 - self._q))) / JOINT_SPEED_RAD_S
-        self._seg = (self._q.copy(), q1, self._t, self._t + max(t_cart, t_joint, 1e-3))
+        # The slowest joint at the joint speed bound, over the path it really takes.
+        t_joint = float(np.max(np.sum(np.abs(np.diff(qs, axis=0)), axis=0))) / JOINT_SPEED_RAD_S
+        self._seg = (qs, self._t, self._t + max(t_cart, t_joint, 1e-3))
+
+    def _line_joints(self, start: np.ndarray, target: np.ndarray, pose: TcpPose) -> np.ndarray:
+        """Joints at evenly spaced samples of the straight line (position linear, orientation slerp
+        R0·exp(s·log(R0ᵀR1))) from ``start`` to ``target``; refuses a line the arm cannot follow."""
+        p0, p1 = start[:3, 3], target[:3, 3]
+        r0 = start[:3, :3]
+        w = matrix_to_rotvec(r0.T @ target[:3, :3])
+        n = max(1, math.ceil(float(np.linalg.norm(p1 - p0)) / PATH_STEP_M), math.ceil(float(np.linalg.norm(w)) / PATH_STEP_RAD))
+        qs = np.empty((n + 1, 6))
+        qs[0] = q = self._q
+        m = np.eye(4)
+        for k in range(1, n + 1):
+            s = k / n
+            m[:3, :3], m[:3, 3] = r0 @ rotvec_to_matrix(s * w), p0 + s * (p1 - p0)
+            sol = kinematics.inverse(m, q, self._tool, iterations=60)
+            where = f"({m[0, 3]:.3f}, {m[1, 3]:.3f}, {m[2, 3]:.3f}), {s:.0%} of the way"
+            if sol is None:
+                raise SafetyError(f"refused target {pose}: the straight line there leaves the UR3's reachable space at {where}; nothing was sent")
+            sol = q + (sol - q + math.pi) % (2 * math.pi) - math.pi  # each joint the short way from the last sample
+            if float(np.max(np.abs(sol - q))) > MAX_SAMPLE_JOINT_STEP_RAD:
+                raise SafetyError(f"refused target {pose}: the straight line there crosses a singularity of the UR3 at {where}; nothing was sent")
+            qs[k] = q = sol
+        return qs
 
     def _motion_done(self) -> bool:
         if self._fault is not None:

@@ -18,14 +18,12 @@ import numpy as np
 
 from plantorv.errors import ExecutionError
 from plantorv.execution.robot import GRIPPER_MAX_WIDTH_M
+from plantorv.geometry.placing import ELONGATED_RATIO, GRIP_CLEARANCE_M, TRAY_WALL_M  # shared with knowledge
 from plantorv.knowledge.state import SymbolicState
 from plantorv.logs import get_logger
 from plantorv.model.rig import RGBDRig
 from plantorv.model.scene import Scene, SceneObject
 
-GRIP_CLEARANCE_M = 0.02  # opening beyond the object's width before closing
-TRAY_WALL_M = 0.005  # wall and floor thickness of the trays (the simulator's trays are built the same)
-ELONGATED_RATIO = 1.5  # major/minor extent above which the object is treated as a bar (yaw mod 180°)
 MAX_PCA_PIXELS = 4000
 MIN_MEASURED_WIDTH_M = 0.005  # a closed gripper reading below this is "closed on nothing", not a size
 log = get_logger("execution")
@@ -196,8 +194,11 @@ def object_pose(obj: SceneObject, rig: RGBDRig | None, kind: str) -> ObjectPose:
         yaw, length, width = 0.0, 0.0, 0.0
     if width > length:  # keep yaw along the longer side
         yaw, length, width = yaw + math.pi / 2, width, length
-    # A square footprint looks the same every 90°; a bar every 180°: turn the wrist as little as possible.
-    return ObjectPose(obj.id, kind, (float(top[0]), float(top[1]), float(top[2])), wrap_yaw(yaw, yaw_period(length, width)), width, length, height)
+    # A rectangle looks the same every 180°, a square every 90°. A near-square one keeps its long side's
+    # yaw (folding it by 90° would turn its outline, which clearance checks and tray cells rely on);
+    # choose_grasp still tries both pairs of faces, the smaller wrist turn first.
+    period = math.pi / 2 if abs(length - width) < 1e-6 else math.pi
+    return ObjectPose(obj.id, kind, (float(top[0]), float(top[1]), float(top[2])), wrap_yaw(yaw, period), width, length, height)
 
 
 def yaw_period(length: float, width: float) -> float:

@@ -49,7 +49,7 @@ def grasp_reason(kb: KnowledgeBase, symbol: str) -> str:
 
 
 def _room_line(kb: KnowledgeBase, tray: str) -> str:
-    fp = kb.room_footprint_m
+    fp = kb.room_sizes.get(tray, kb.room_footprint_m)
     size = f"a {round(fp[0] * 1000)}x{round(fp[1] * 1000)} mm object" if fp else "one more object"
     if kb.rooms.get(tray):
         return f"{tray} has a free spot for {size} and the fingers (room)"

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from plantorv.errors import KnowledgeError
+from plantorv.geometry import placing
 from plantorv.knowledge import spots
 from plantorv.knowledge.asp import AspResult, default_consts, no_gc, solve
 from plantorv.knowledge.geometry import (
@@ -39,6 +40,7 @@ from plantorv.knowledge.vocab import color_of, type_of
 from plantorv.logs import get_logger
 from plantorv.model.base import Vec3
 from plantorv.model.scene import Scene, SceneObject
+from plantorv.sim.objects import Footprint
 
 log = get_logger("knowledge")
 
@@ -82,6 +84,8 @@ class KnowledgeBase:
     consts: dict[str, int] = field(default_factory=dict)
     rooms: dict[str, bool] = field(default_factory=dict)  # tray → has room (trays that were measured)
     room_footprint_m: tuple[float, float] | None = None  # the typical object room was measured for
+    # tray → the footprint its room was decided by, where not the typical one (trays whose turn is known)
+    room_sizes: dict[str, tuple[float, float]] = field(default_factory=dict)
 
     def derived(self, predicate: str | None = None) -> list[Atom]:
         return [_atom(n, a) for n, a in self.result.atoms if predicate is None or n == predicate]
@@ -92,6 +96,9 @@ class KnowledgeBase:
                 return o
         raise KeyError(symbol)
 
+    def _room_size(self, tray: str) -> str:
+        return _size_note(self.room_sizes.get(tray))
+
     def text(self) -> str:
         """Facts and derived atoms as one clingo-readable program (what ``plantorv facts`` prints)."""
         lines = ["% plantorv facts", self.facts.rstrip(), "", "% derived by plantorv/domains/relations.lp"]
@@ -100,8 +107,12 @@ class KnowledgeBase:
             fl, fs = (round(v * 1000) for v in self.room_footprint_m)
             lines += ["", f"% computed by plantorv/knowledge/spots.py: free floor for a {fl}x{fs} mm object "
                       "and the 2F-85's fingers"]
-            lines += [f"{ROOM_KNOWN}({t})." + (f" room({t})." if ok else "") for t, ok in self.rooms.items()]
+            lines += [f"{ROOM_KNOWN}({t})." + (f" room({t})." if ok else "") + self._room_size(t) for t, ok in self.rooms.items()]
         return "\n".join(lines) + "\n"
+
+
+def _size_note(fp: tuple[float, float] | None) -> str:
+    return f"  % measured for a {round(fp[0] * 1000)}x{round(fp[1] * 1000)} mm object" if fp else ""
 
 
 def _atom(name: str, args: tuple[str | int, ...]) -> Atom:
@@ -219,7 +230,8 @@ def build_kb(scene: Scene, *, arms: tuple[Arm, ...] | None = None, consts: Mappi
     reference = _room_footprint(objs, graspable)
     with no_gc():  # up to a million atoms at 10k-object scenes
         all_atoms = [_atom(n, a) for n, a in result.atoms]
-        rooms = _rooms(objs, reference, merged) if reference is not None else {}
+        sizes: dict[str, tuple[float, float]] = {}
+        rooms = _rooms(objs, reference, merged, _room_candidates(objs, graspable), sizes) if reference is not None else {}
     state = SymbolicState(
         objects=symbols, regions=regions, arms=arms,
         atoms=tuple(a for a in all_atoms if a.predicate in PREDICATES)
@@ -229,7 +241,7 @@ def build_kb(scene: Scene, *, arms: tuple[Arm, ...] | None = None, consts: Mappi
         frame=frame.name,
     )
     log.info("knowledge base: %d objects, %d regions, %d atoms", len(symbols), len(regions), len(result.atoms))
-    return KnowledgeBase(scene, table, frame, table_z_mm, tuple(objs), facts, result, state, merged, rooms, reference)
+    return KnowledgeBase(scene, table, frame, table_z_mm, tuple(objs), facts, result, state, merged, rooms, reference, sizes)
 
 
 def _footprint_m(o: ObjectFacts) -> tuple[float, float] | None:
@@ -246,35 +258,117 @@ def _room_footprint(objs: list[ObjectFacts], graspable: set[str]) -> tuple[float
     return spots.typical_footprint(fps)
 
 
-def _rooms(objs: list[ObjectFacts], footprint: tuple[float, float], consts: Mapping[str, int]) -> dict[str, bool]:
-    """tray → whether its floor has a free spot for ``footprint`` (and the fingers), given what is in it."""
+ROOM_CANDIDATES = 4  # largest distinct footprints a turned tray's room is measured for
+
+
+def _room_candidates(objs: list[ObjectFacts], graspable: set[str]) -> list[tuple[ObjectFacts, tuple[float, float], float | None]]:
+    """Graspable objects with a footprint, largest first (by area, then sides): what may enter a tray."""
+    out = [(o, fp, float(o.obj.size_m[2]) if o.obj.size_m is not None else None)
+           for o in objs if o.symbol in graspable and (fp := _footprint_m(o)) is not None]
+    return sorted(out, key=lambda c: (-c[1][0] * c[1][1], -c[1][0], c[0].symbol))
+
+
+def _rooms(objs: list[ObjectFacts], footprint: tuple[float, float], consts: Mapping[str, int],
+           candidates: list[tuple[ObjectFacts, tuple[float, float], float | None]],
+           sizes: dict[str, tuple[float, float]]) -> dict[str, bool]:
+    """tray → whether its floor has a free spot (and finger room) for one more object, given what is in it.
+
+    A tray whose turn is unknown: for ``footprint``, the scene's typical object. A turned one: for each of
+    the largest objects not in it that fit it when empty (an object that never fits does not make it full),
+    so that room(T) holds only when execution can put any of them there (``sizes`` gets the deciding one).
+    """
     boxed = [(o, c, e) for o in objs if (c := o.center_mm) is not None and (e := o.size_mm) is not None]
     trays = sorted(((o, c, e) for o, c, e in boxed if o.type == "tray"), key=lambda t: t[0].symbol)
     if not trays:
         return {}
     # movable boxes (mm) hashed by ROOM_CELL_MM cells, so each tray looks only at its neighbours
-    movers = [(c, e) for o, c, e in boxed if o.type not in ("tray", "robot")]
+    movers = [(o, c, e) for o, c, e in boxed if o.type not in ("tray", "robot")]
     cells: dict[tuple[int, int], list[int]] = {}
-    for i, (c, e) in enumerate(movers):
+    for i, (_, c, e) in enumerate(movers):
         for key in _cells(c, e):
             cells.setdefault(key, []).append(i)
     max_grip = (consts["gripper_open_mm"] - consts["grip_margin_mm"]) / 1000.0
     out: dict[str, bool] = {}
     for t, tc, te in trays:
+        if t.obj.footprint_m is not None and t.obj.footprint_yaw_rad is not None and t.obj.position_base_m is not None:
+            out[t.symbol] = _room_turned(t, [(o, c, e) for o, c, e in trays if o is not t], movers, cells, candidates,
+                                         footprint, sizes)
+            continue
         rim = tc[2] + te[2] / 2.0
         near = sorted({i for key in _cells(tc, te) for i in cells.get(key, ())})
         boxes = [spots.Box(c[0] / 1000.0, c[1] / 1000.0, e[0] / 1000.0, e[1] / 1000.0)
-                 for c, e in (movers[i] for i in near)
+                 for c, e in ((movers[i][1], movers[i][2]) for i in near)
                  if 2 * abs(c[0] - tc[0]) < e[0] + te[0] and 2 * abs(c[1] - tc[1]) < e[1] + te[1]
                  and c[2] - e[2] / 2.0 < rim + consts["z_tol_mm"]]  # over the tray's box, not above its rim
-        center = (tc[0] / 1000.0, tc[1] / 1000.0)
-        if t.obj.footprint_m is not None and t.obj.footprint_yaw_rad is not None and t.obj.position_base_m is not None:
-            out[t.symbol] = spots.has_room_turned(center, t.obj.footprint_m, t.obj.footprint_yaw_rad, boxes, footprint,
-                                                  max_grip_m=max_grip)
-            continue
-        floor = spots.tray_floor(center, (te[0] / 1000.0, te[1] / 1000.0), t.obj.footprint_m)
+        floor = spots.tray_floor((tc[0] / 1000.0, tc[1] / 1000.0), (te[0] / 1000.0, te[1] / 1000.0), t.obj.footprint_m)
         out[t.symbol] = spots.has_room(floor, boxes, footprint, max_grip_m=max_grip)
     return out
+
+
+ROOM_NEAR_MM = 60  # objects this close to a tray's box can touch the fingers over its rim
+
+
+def _solid(o: SceneObject, kind: str) -> tuple[placing.Box, tuple[float, float, float, float]] | None:
+    """An object's outline and top height (base frame), and its box (x0, y0, x1, y1)."""
+    if o.position_base_m is None or o.size_m is None:
+        return None
+    (x, y, z), (sx, sy, sz) = o.position_base_m, o.size_m
+    outline = spots.object_outline((x, y), (sx, sy), o.footprint_m, o.footprint_yaw_rad, kind == "cylinder")
+    return placing.Box(outline, z + sz / 2.0), (x - sx / 2.0, y - sy / 2.0, x + sx / 2.0, y + sy / 2.0)
+
+
+def _room_turned(t: ObjectFacts, other_trays: list[tuple[ObjectFacts, tuple[int, int, int], tuple[int, int, int]]],
+                 movers: list[tuple[ObjectFacts, tuple[int, int, int], tuple[int, int, int]]],
+                 cells: Mapping[tuple[int, int], list[int]],
+                 candidates: list[tuple[ObjectFacts, tuple[float, float], float | None]],
+                 footprint: tuple[float, float], sizes: dict[str, tuple[float, float]]) -> bool:
+    """Execution's tray search (plantorv.geometry.placing) on the scene's base-frame outlines."""
+    o = t.obj
+    assert o.position_base_m is not None and o.footprint_m is not None and o.footprint_yaw_rad is not None
+    (x, y, z), h = o.position_base_m, (o.size_m[2] if o.size_m is not None else 0.0)
+    tray = placing.Tray(x, y, max(o.footprint_m), min(o.footprint_m), o.footprint_yaw_rad)
+    floor_z = z - h / 2.0 + placing.TRAY_WALL_M
+    walls = spots.tray_obstacles(tray, floor_z, z + h / 2.0)
+    obs: list[placing.Box] = list(walls)
+    reach = max(o.footprint_m) / 2.0 + ROOM_NEAR_MM / 1000.0
+
+    def near(box: tuple[float, float, float, float]) -> bool:
+        return box[0] < x + reach and box[2] > x - reach and box[1] < y + reach and box[3] > y - reach
+
+    span = int(2000 * reach) + 1  # the work frame is the base frame here (the tray has a base position)
+    idx = sorted({i for key in _cells((_mm(x), _mm(y), 0), (span, span, 0)) for i in cells.get(key, ())})
+    for i in idx:
+        s = _solid(movers[i][0].obj, movers[i][0].type)
+        if s is not None and near(s[1]):
+            obs.append(s[0])
+    for ot, _, _ in other_trays:  # a neighbouring tray's walls, for fingers reaching over the rim
+        oo = ot.obj
+        if oo.position_base_m is None or oo.footprint_m is None or oo.footprint_yaw_rad is None or oo.size_m is None:
+            continue
+        s = _solid(oo, "tray")
+        if s is not None and near(s[1]):
+            (ox, oy, oz), oh = oo.position_base_m, oo.size_m[2]
+            other = placing.Tray(ox, oy, max(oo.footprint_m), min(oo.footprint_m), oo.footprint_yaw_rad)
+            obs.extend(spots.tray_obstacles(other, oz - oh / 2.0 + placing.TRAY_WALL_M, oz + oh / 2.0))
+    outline = Footprint(x, y, tray.length_m / 2.0, tray.width_m / 2.0, tray.yaw_rad, False)
+    seen: set[tuple[tuple[float, float], float | None]] = set()
+    tried = 0
+    for c, fp, height in candidates:
+        pos = c.obj.position_base_m
+        if (fp, height) in seen or (pos is not None and outline.contains_point(pos[0], pos[1])):
+            continue  # already measured, or already in this tray
+        seen.add((fp, height))
+        if not spots.room_in_tray(tray, floor_z, walls, fp, height):
+            continue  # never fits this tray, even empty
+        sizes[t.symbol] = fp
+        if not spots.room_in_tray(tray, floor_z, obs, fp, height):
+            return False
+        tried += 1
+        if tried >= ROOM_CANDIDATES:
+            break
+    if tried:
+        return True
+    return spots.room_in_tray(tray, floor_z, obs, footprint, None)  # nothing graspable fits it: the typical object
 
 
 ROOM_CELL_MM = 250  # spatial hash cell of _rooms: speed only, answers do not depend on it

@@ -1,7 +1,19 @@
 """Free spots on a tray's floor: is there room for one more object and the 2F-85's fingers?
 
-A deterministic grid search in the table plane (work frame, metres, axis-aligned as the scene's sizes
-are). What it can be sure of, it uses; what it cannot, it assumes the worst:
+**A tray whose turn is known** (perception's ``footprint_yaw_rad``, base-frame positions):
+:func:`room_in_tray` runs execution's own tray search, :func:`plantorv.geometry.placing.tray_search`
+(same candidates, same object and finger clearances, same tool yaws), on the scene's outlines: the
+tray's walls and every object near it as its turned footprint rectangle with its top height. The
+object to add is gripped across its short side, a near-square one across either side (execution
+decides at pick time), and released :data:`~plantorv.geometry.placing.TRAY_DROP_M` above the floor,
+so its fingertips clear whatever is lower than them. Room here means execution finds a spot, and no
+room that it finds none. ``facts`` asks it for the largest graspable objects not yet in the tray (one
+room(T) fact must hold for whichever of them the plan puts there), skipping any that would not fit the
+tray even empty.
+
+**A tray whose turn is unknown** (a box only, e.g. a ground-truth or hand-written scene): the older,
+more conservative grid search below, axis-aligned as the scene's sizes are. What it can be sure of, it
+uses; what it cannot, it assumes the worst:
 
 - **The floor.** The tray's outline is its footprint rectangle (``SceneObject.footprint_m``, long x
   short) turned by the yaw that best explains its axis-aligned box; without a footprint, the box itself
@@ -29,11 +41,10 @@ from functools import lru_cache
 
 import numpy as np
 
-# Wall thickness of the trays (the simulator's trays, 5 mm; real ones of the kind used are similar).
-TRAY_WALL_M = 0.005
-# Robotiq 2F-85 finger: extent along the closing direction outside the pad face, and pad width across it.
-FINGER_THICKNESS_M = 0.010
-FINGER_PAD_WIDTH_M = 0.022
+from plantorv.geometry import placing
+from plantorv.geometry.placing import FINGER_PAD_WIDTH_M, FINGER_THICKNESS_M, TRAY_WALL_M
+from plantorv.sim.objects import Footprint
+
 # Each finger moves this far out to release (execution opens at least 10 mm wider than the object).
 RELEASE_TRAVEL_M = 0.005
 # Kept between the object or a finger and anything else: perception and placement error.
@@ -211,3 +222,48 @@ def has_room_turned(center_xy: tuple[float, float], tray_footprint: tuple[float,
         u, v = dx * c + dy * s, -dx * s + dy * c
         local.append(Box(u, v, o.sx * abs(c) + o.sy * abs(s), o.sx * abs(s) + o.sy * abs(c)))
     return has_room(floor, local, footprint, max_grip_m=max_grip_m, step=step)
+
+
+def room_in_tray(tray: placing.Tray, floor_z: float, others: Sequence[placing.Solid], footprint: tuple[float, float],
+                 height_m: float | None, *, wall_m: float = TRAY_WALL_M) -> bool:
+    """Would execution find a spot in ``tray`` for an object of ``footprint`` (long, short) and height?
+
+    ``others`` are the obstacles around: the tray's own walls (see :func:`tray_obstacles`) and every
+    object near it. Without a height the fingertips are taken to reach the floor (every obstacle counts).
+    """
+    long_m, short_m = max(footprint), min(footprint)
+    bottom = floor_z + placing.TRAY_DROP_M
+    tip = bottom + height_m - min(placing.FINGER_DEPTH_M, height_m / 2.0) if height_m else -math.inf
+    return all(placing.tray_search(tray, placing.Held(long_m, short_m, False, across, offset, bottom, tip), others,
+                                   tray.yaw_rad, wall_m=wall_m) is not None
+               for across, offset in grips(footprint))
+
+
+def grips(footprint: tuple[float, float]) -> list[tuple[float, float]]:
+    """(extent across the fingers, tool yaw minus object yaw) of every grasp execution may have taken.
+
+    Across the short side always; a near-square object (``yaw_period`` < 180°) across its long side too,
+    which ``choose_grasp`` picks when that turns the wrist less or the short faces are blocked on the table.
+    """
+    long_m, short_m = max(footprint), min(footprint)
+    out = [(short_m, 0.0)]
+    if short_m > 0 and long_m / short_m <= placing.ELONGATED_RATIO and long_m <= placing.GRIPPER_MAX_WIDTH_M - placing.MIN_GRIP_MARGIN_M:
+        out.append((long_m, math.pi / 2))
+    return out
+
+
+def tray_obstacles(tray: placing.Tray, floor_z: float, rim_z: float, wall_m: float = TRAY_WALL_M) -> list[placing.Box]:
+    """A tray's four walls up to its rim, and its floor, as obstacles."""
+    walls, floor = placing.tray_walls(tray, wall_m)
+    return [*(placing.Box(w, rim_z) for w in walls), placing.Box(floor, floor_z)]
+
+
+def object_outline(center_xy: tuple[float, float], size_xy: tuple[float, float], footprint: tuple[float, float] | None,
+                   yaw_rad: float | None, cylinder: bool) -> Footprint:
+    """An object's outline in the table plane: its turned footprint when known, else its box (which contains it)."""
+    if cylinder:
+        r = max(footprint if footprint is not None else size_xy) / 2.0
+        return Footprint(center_xy[0], center_xy[1], r, r, 0.0, True)
+    if footprint is not None and yaw_rad is not None:
+        return Footprint(center_xy[0], center_xy[1], max(footprint) / 2.0, min(footprint) / 2.0, yaw_rad, False)
+    return Footprint(center_xy[0], center_xy[1], size_xy[0] / 2.0, size_xy[1] / 2.0, 0.0, False)

@@ -55,7 +55,9 @@ def test_yaw_from_mask_modulo_90_for_blocks(yaw: float, x: float, y: float) -> N
     scene = scene_from_world(w, RIG)
     pose = Belief.from_scene(scene, {}, SymbolicState()).pose_of("b")
     assert abs(wrap_yaw(pose.yaw_rad - yaw, math.pi / 2)) < 0.06
-    assert -math.pi / 4 - 1e-9 <= pose.yaw_rad <= math.pi / 4 + 1e-9
+    # A near-square block keeps the yaw of its (slightly) longer side, folded by 180° only: its outline
+    # must not turn by 90° between two looks (tray cells and clearance checks use it).
+    assert -math.pi / 2 - 1e-9 <= pose.yaw_rad <= math.pi / 2 + 1e-9 and pose.length_m >= pose.width_m
     assert pose.top_m == pytest.approx((x, y, 0.05), abs=1e-6)
     assert pose.width_m == pytest.approx(0.05, abs=0.006)
 
@@ -139,11 +141,16 @@ def test_no_pose_outside_the_limits_reaches_a_backend(x: float, y: float, z: flo
     inside = (all(lo <= v <= hi for v, lo, hi in zip((x, y, z), limits.workspace_min_m, limits.workspace_max_m, strict=True))
               and z >= limits.floor_z_m and limits.reach_min_m <= math.hypot(x, y) <= limits.reach_max_m
               and math.degrees(tilt) <= limits.tool_down_tolerance_deg)
+    # A moveL is a straight line: from where the arm is, it must not cut the inner reach circle either.
+    ax, ay = (float(v) for v in arm.tcp_pose().position_m[:2])
+    dx, dy = x - ax, y - ay
+    t = min(1.0, max(0.0, -(ax * dx + ay * dy) / (dx * dx + dy * dy))) if dx * dx + dy * dy > 1e-12 else 0.0
+    inside = inside and (t == 0.0 or math.hypot(ax + t * dx, ay + t * dy) >= limits.reach_min_m)
     if inside:
         arm.move_l(pose, 0.1, 0.5)
         assert arm.backend_calls[-1] == ("move_l", pose)
     else:
-        with pytest.raises(SafetyError, match="refused target"):
+        with pytest.raises(SafetyError, match="refused (target|moveL from)"):
             arm.move_l(pose, 0.1, 0.5)
         assert all(c[0] != "move_l" for c in arm.backend_calls)
 

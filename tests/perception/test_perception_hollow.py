@@ -13,28 +13,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from perception_simworld import perceive_world, tags_by_object
 
-from plantorv.model.frame import RGBDFrame
 from plantorv.perception.hollow import HollowConfig, is_hollow, measure_hollow
-from plantorv.perception.pipeline import perceive
-from plantorv.perception.simcheck import Score, score
-from plantorv.sim.groundtruth import ground_truth
+from plantorv.perception.simcheck import Score
 from plantorv.sim.objects import PALETTE, SimObject
-from plantorv.sim.render import RenderSettings, render
-from plantorv.sim.rig import default_rig
 from plantorv.sim.world import World
 
 DATA = Path(__file__).parent / "data"
 
 
 def _perceive(world: World, scale: float) -> tuple[Score, dict[str, str]]:
-    rig = default_rig(scale)
-    settings = RenderSettings(seed=0, aruco=False)
-    res = render(world, rig, settings)
-    truth = ground_truth(world, rig, res, settings)
-    scene = perceive(RGBDFrame(rig=rig, rgb=res.rgb, depth=res.depth, name=world.name), labels=world.labels)
-    sc = score(scene, truth)
-    return sc, {m.gt_id: (scene.get(m.pred_id).tag if m.pred_id else "") for m in sc.matches}
+    sc, scene = perceive_world(world, scale)
+    return sc, tags_by_object(sc, scene)
 
 
 @pytest.mark.parametrize(("name", "tray"), [("hollow_pink_tray_full.json", "pink_tray"),

@@ -7,14 +7,9 @@ Before this step the white-on-white and green-on-green stacks of random scenes 1
 from __future__ import annotations
 
 import pytest
+from perception_simworld import perceive_world, tags_by_object
 
-from plantorv.model.frame import RGBDFrame
-from plantorv.perception.pipeline import perceive
-from plantorv.perception.simcheck import score
-from plantorv.sim.groundtruth import ground_truth
 from plantorv.sim.objects import PALETTE, SimObject
-from plantorv.sim.render import RenderSettings, render
-from plantorv.sim.rig import default_rig
 from plantorv.sim.world import World
 
 
@@ -24,13 +19,8 @@ def _block(oid: str, color: str, side: float, height: float) -> SimObject:
 
 
 def _perceive(w: World, scale: float) -> tuple[dict[str, str], int]:
-    rig = default_rig(scale)
-    settings = RenderSettings(seed=3, aruco=False)
-    res = render(w, rig, settings)
-    truth = ground_truth(w, rig, res, settings)
-    scene = perceive(RGBDFrame(rig=rig, rgb=res.rgb, depth=res.depth, name=w.name), labels=w.labels)
-    sc = score(scene, truth)
-    return {m.gt_id: (scene.get(m.pred_id).tag if m.pred_id else "") for m in sc.matches}, len(scene.objects)
+    sc, scene = perceive_world(w, scale, seed=3)
+    return tags_by_object(sc, scene), len(scene.objects)
 
 
 @pytest.mark.parametrize(("color", "scale", "yaw"), [("white", 1.0, 0.2), ("green", 0.5, 0.0), ("red", 0.5, 0.35)])

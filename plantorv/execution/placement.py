@@ -25,7 +25,7 @@ from plantorv.execution.clearance import (
     obstacles,
     pose_footprint,
 )
-from plantorv.execution.robot import GRIPPER_MAX_WIDTH_M
+from plantorv.execution.robot import FINGER_PAD_WIDTH_M, GRIPPER_MAX_WIDTH_M
 from plantorv.execution.targets import Belief, ObjectPose, wrap_yaw, yaw_period
 from plantorv.geometry.placing import (  # noqa: F401  (the tray search is shared with knowledge's room(T))
     MIN_GRIP_MARGIN_M,
@@ -47,6 +47,7 @@ class Grasp:
     yaw: float  # tool yaw
     opening_m: float
     across_m: float  # object extent between the fingers
+    shift_m: float = 0.0  # TCP offset from the object's centre along the tool x axis (along the pads)
 
 
 @dataclass(frozen=True, slots=True)
@@ -65,28 +66,46 @@ def _names(hits: list[Obstacle]) -> str:
     return ", ".join(seen)
 
 
+# The pads stay this far inside the face's edge when the grasp slides along it.
+PAD_EDGE_MARGIN_M = 0.003
+
+
+def grasp_shifts(along_m: float) -> list[float]:
+    """TCP offsets along the gripped faces to try, centre first: the pads (22 mm long) may sit anywhere
+    on the faces, which frees a grasp whose centred fingers would touch a neighbour at one end."""
+    s = along_m / 2.0 - FINGER_PAD_WIDTH_M / 2.0 - PAD_EDGE_MARGIN_M
+    return [0.0] if s < 0.002 else [0.0, s / 2.0, -s / 2.0, s, -s]
+
+
 def choose_grasp(belief: Belief, symbol: str, tip_z: float) -> Grasp:
-    """The first yaw (and opening) whose fingers clear every neighbour and tray wall at ``tip_z``."""
+    """The first yaw, position along the faces and opening whose fingers clear every neighbour and tray
+    wall at ``tip_z``: centred grasps at either yaw first, then ones slid along the faces."""
     me = belief.pose_of(symbol)
-    yaws = [(me.yaw_rad, me.width_m)]
+    yaws = [(me.yaw_rad, me.width_m, me.length_m)]
     if yaw_period(me.length_m, me.width_m) < math.pi:  # near-square: the other two faces too, least wrist turn first
-        yaws.append((wrap_yaw(me.yaw_rad + math.pi / 2, math.pi), me.length_m))
+        yaws.append((wrap_yaw(me.yaw_rad + math.pi / 2, math.pi), me.length_m, me.width_m))
         yaws.sort(key=lambda ya: abs(ya[0]))
     obs = obstacles(belief.poses.values(), {me.scene_id}, me.xy, GRIPPER_MAX_WIDTH_M)
     hits: list[Obstacle] = []
-    for yaw, across in yaws:
+    tries: list[tuple[float, float, float, float]] = []  # (|shift| rank, yaw, across, shift)
+    for yaw, across, along in yaws:
+        shifts = [0.0] if me.kind == "cylinder" else grasp_shifts(along)
+        tries += [(abs(sh), yaw, across, sh) for sh in shifts]
+    tries.sort(key=lambda t: t[0])  # stable: the yaw order holds within one shift
+    for _, yaw, across, shift in tries:
+        x, y = me.xy[0] + shift * math.cos(yaw), me.xy[1] + shift * math.sin(yaw)
         for opening in openings(across):
-            hit = first_hit(finger_footprints(*me.xy, yaw, across / 2.0, opening / 2.0), obs, tip_z, FINGER_CLEARANCE_M)
+            hit = first_hit(finger_footprints(x, y, yaw, across / 2.0, opening / 2.0), obs, tip_z, FINGER_CLEARANCE_M)
             if hit is None:
-                return Grasp(yaw, opening, across)
+                return Grasp(yaw, opening, across, shift)
             hits.append(hit)
     if not hits:
         raise ExecutionError(
             f"object {me.scene_id!r} is {me.width_m * 1000:.0f} mm across; the 2F-85 opens to {GRIPPER_MAX_WIDTH_M * 1000:.0f} mm"
         )
     raise ExecutionError(
-        f"no clear grasp for {symbol!r}: the open fingers would touch {_names(hits)} at every gripper yaw; "
-        "move the neighbour first or re-plan"
+        f"no clear grasp for {symbol!r}: the open fingers would touch {_names(hits)} at every gripper yaw "
+        "and position along the faces; move the neighbour first or re-plan"
     )
 
 
@@ -96,6 +115,7 @@ class _Search:
     def __init__(self, belief: Belief, symbol: str, bottom_z: float, grasp_depth_m: float, center: tuple[float, float], extent_m: float) -> None:
         self.me = belief.pose_of(symbol)
         self.offset = belief.grasp_offsets.get(self.me.scene_id, 0.0)
+        self.shift = belief.grasp_shifts.get(self.me.scene_id, 0.0)
         quarter = round(self.offset / (math.pi / 2)) % 2 == 1
         self.across = self.me.length_m if quarter else self.me.width_m
         self.bottom_z = bottom_z
@@ -105,7 +125,8 @@ class _Search:
 
     def held(self) -> Held:
         me = self.me
-        return Held(me.length_m, me.width_m, me.kind == "cylinder", self.across, self.offset, self.bottom_z, self.tip_z)
+        return Held(me.length_m, me.width_m, me.kind == "cylinder", self.across, self.offset, self.bottom_z, self.tip_z,
+                    self.shift)
 
     def try_spot(self, x: float, y: float, base_yaw: float) -> Spot | None:
         p = place_at(self.held(), x, y, base_yaw, self.obs, self.hits)

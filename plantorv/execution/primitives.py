@@ -110,7 +110,8 @@ def _clear_height(belief: Belief, start_xy: tuple[float, float], end_xy: tuple[f
     table must not lift every traverse out of the UR3's reach at the far edge of the workspace."""
     half = TOOL_SWEEP_HALF_M
     if carried is not None:
-        half = max(half, math.hypot(carried.length_m, carried.width_m) / 2.0 + 0.01)
+        # What it carries hangs off-centre by the grasp's slide along the faces.
+        half = max(half, math.hypot(carried.length_m, carried.width_m) / 2.0 + abs(belief.grasp_shifts.get(carried.scene_id, 0.0)) + 0.01)
     (sx, sy), (ex, ey) = start_xy, end_xy
     corridor = Footprint((sx + ex) / 2.0, (sy + ey) / 2.0, math.hypot(ex - sx, ey - sy) / 2.0 + half, half,
                          math.atan2(ey - sy, ex - sx), False)
@@ -219,12 +220,14 @@ def pick(belief: Belief, step: MotionStep, start: TcpPose, cfg: MotionConfig) ->
     obj = belief.pose_of(step.object)
     z = obj.top_m[2] - _grasp_depth(obj, cfg)
     grasp = placement.choose_grasp(belief, step.object, z)
-    pts = route(_xy(start), obj.xy, cfg)
-    wps = _shape(start, obj.xy[0], obj.xy[1], z, grasp.yaw, cfg, Waypoint(name="close", kind="grip", width_m=0.0),
+    tcp = (obj.xy[0] + grasp.shift_m * math.cos(grasp.yaw), obj.xy[1] + grasp.shift_m * math.sin(grasp.yaw))
+    pts = route(_xy(start), tcp, cfg)
+    wps = _shape(start, tcp[0], tcp[1], z, grasp.yaw, cfg, Waypoint(name="close", kind="grip", width_m=0.0),
                  _route_clear_height(belief, pts, None, cfg), pts[1:-1])
     wps.insert(0, Waypoint(name="open", kind="release", width_m=grasp.opening_m))
-    # The object keeps this turn relative to the tool until it is put down.
+    # The object keeps this turn and this offset relative to the tool until it is put down.
     belief.grasp_offsets[obj.scene_id] = grasp.yaw - obj.yaw_rad
+    belief.grasp_shifts[obj.scene_id] = grasp.shift_m
     return Primitive("pick", step.object, None, tuple(wps), yaw_rad=grasp.yaw)
 
 
@@ -258,8 +261,10 @@ def place(belief: Belief, step: MotionStep, start: TcpPose, cfg: MotionConfig) -
     obj = belief.pose_of(step.object)
     tgt, spot = place_target(belief, step, cfg, _yaw_of(start))  # the object turns with the tool
     z = tgt.bottom_z + obj.height_m - _grasp_depth(obj, cfg)
-    pts = route(_xy(start), (tgt.x, tgt.y), cfg)
-    wps = _shape(start, tgt.x, tgt.y, z, spot.tool_yaw, cfg, Waypoint(name="open", kind="release", width_m=spot.opening_m),
+    shift = belief.grasp_shifts.get(obj.scene_id, 0.0)
+    tcp = (tgt.x + shift * math.cos(spot.tool_yaw), tgt.y + shift * math.sin(spot.tool_yaw))
+    pts = route(_xy(start), tcp, cfg)
+    wps = _shape(start, tcp[0], tcp[1], z, spot.tool_yaw, cfg, Waypoint(name="open", kind="release", width_m=spot.opening_m),
                  _route_clear_height(belief, pts, obj, cfg), pts[1:-1])
     return Primitive("place", step.object, step.target, tuple(wps), place=tgt, yaw_rad=spot.tool_yaw)
 

@@ -81,6 +81,7 @@ class SimRobot(Robot):
         self._grip_closing = False
         self._held: str | None = None
         self._held_yaw_offset = 0.0
+        self._held_shift = 0.0
         self._fault: str | None = None
 
     @classmethod
@@ -251,7 +252,12 @@ class SimRobot(Robot):
             log.info("sim gripper could not lift %s: %s", hit[0], exc)
             return
         self._held = hit[0]
-        self._held_yaw_offset = self.world.get(hit[0]).yaw - _yaw(self._world_tcp()[:3, :3])
+        m = self._world_tcp()
+        o = self.world.get(hit[0])
+        self._held_yaw_offset = o.yaw - _yaw(m[:3, :3])
+        # Closing centres the object between the fingers (tool y); along the pads (tool x) it stays where
+        # the fingers met it.
+        self._held_shift = float((o.x - m[0, 3]) * m[0, 0] + (o.y - m[1, 3]) * m[1, 0])
 
     def _slip(self, oid: str) -> bool:
         """The object squirts out of the closing fingers and lands a few centimetres away."""
@@ -276,8 +282,9 @@ class SimRobot(Robot):
         assert self._held is not None
         m = self._world_tcp()
         oid, self._held = self._held, None
+        x, y = float(m[0, 3] + self._held_shift * m[0, 0]), float(m[1, 3] + self._held_shift * m[1, 0])
         try:
-            self.world.place(oid, float(m[0, 3]), float(m[1, 3]), _yaw(m[:3, :3]) + self._held_yaw_offset)
+            self.world.place(oid, x, y, _yaw(m[:3, :3]) + self._held_yaw_offset)
         except SimError as exc:
             raise RobotError(f"released {oid!r} at ({m[0, 3]:.3f}, {m[1, 3]:.3f}) but it cannot rest there: {exc}") from exc
 

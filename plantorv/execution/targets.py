@@ -226,6 +226,8 @@ class Belief:
         self.problems: dict[str, str] = {}  # scene id → why it has no pose
         # scene id → tool yaw − object yaw of the current grasp (0 or 90°): what a place turns it by
         self.grasp_offsets: dict[str, float] = {}
+        # TCP offset from the held object's centre along the tool x axis (a grasp slid along the faces).
+        self.grasp_shifts: dict[str, float] = {}
         # tray symbol → how many objects the plan puts into it: a tray that receives only one object
         # gets it in the middle, clear of the walls (easier to see again); otherwise cells leave room.
         self.tray_arrivals: dict[str, int] = {}
@@ -249,6 +251,7 @@ class Belief:
         """An independent belief to try an action's primitives on (poses are immutable values)."""
         b = Belief(self.poses, self.symbols, self.state, self.rig)
         b.problems, b.grasp_offsets = dict(self.problems), dict(self.grasp_offsets)
+        b.grasp_shifts = dict(self.grasp_shifts)
         b.tray_arrivals = dict(self.tray_arrivals)
         return b
 
@@ -304,3 +307,4 @@ class Belief:
         sid = self.scene_id(symbol)
         self.poses[sid] = self.poses[sid].moved_to(x, y, bottom_z, yaw)
         self.grasp_offsets.pop(sid, None)
+        self.grasp_shifts.pop(sid, None)

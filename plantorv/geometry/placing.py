@@ -98,6 +98,7 @@ class Held:
     offset_rad: float  # tool yaw minus object yaw of the grasp (0 or a quarter turn)
     bottom_z: float  # where its bottom is released
     tip_z: float  # fingertip height at the release
+    shift_m: float = 0.0  # TCP offset from the object's centre along the tool x axis (a grasp slid along the faces)
 
     def body(self, x: float, y: float, yaw: float) -> Footprint:
         if self.circle:
@@ -190,8 +191,9 @@ def place_at(held: Held, x: float, y: float, base_yaw: float, obs: Sequence[S], 
             if hits is not None:
                 hits.append(hit)
             continue  # a quarter turn changes only a non-square body's outline; try it anyway
+        tx, ty = x + held.shift_m * math.cos(tool_yaw), y + held.shift_m * math.sin(tool_yaw)
         for opening in openings(held.across_m) or [GRIPPER_MAX_WIDTH_M]:
-            fingers = finger_footprints(x, y, tool_yaw, held.across_m / 2.0, opening / 2.0)
+            fingers = finger_footprints(tx, ty, tool_yaw, held.across_m / 2.0, opening / 2.0)
             hit = first_hit(fingers, obs, held.tip_z, FINGER_CLEARANCE_M)
             if hit is None:
                 return Placed(x, y, tool_yaw, obj_yaw, opening)

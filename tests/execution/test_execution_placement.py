@@ -266,3 +266,26 @@ def test_traverse_passes_over_a_tall_bottle() -> None:
                           scene_from_world(w), SimRobot(w), speed=0.25)
     assert report.success, report.summary()
     assert w.get("a").support == "t"
+
+
+def test_a_grasp_slides_along_the_faces_when_centred_fingers_would_touch_a_neighbour() -> None:
+    # Neighbours off two corners of a 6 cm block: centred fingers hit one at either yaw; slid 16 mm along
+    # the faces they clear both. The object must still land where the place step meant it to.
+    w = World(name="corners")
+    w.add(block("a", "red", 0.30, 0.0, size=0.06))
+    w.add(block("n1", "blue", 0.335, 0.077, size=0.06))
+    w.add(block("n2", "blue", 0.377, -0.035, size=0.06))
+    w.add(tray("t", "red", 0.30, -0.20))
+    scene = scene_from_world(w)
+    belief = Belief.from_scene(scene, {}, SymbolicState())
+    pick = build(belief, MotionStep(kind="pick", object="a"), TcpPose.top_down(0.25, 0, 0.2), MotionConfig())
+    descend = next(wp.pose for wp in pick.waypoints if wp.name == "descend")
+    assert descend is not None
+    assert math.hypot(descend.position_m[0] - 0.30, descend.position_m[1]) > 0.005  # slid off the centre
+    assert belief.grasp_shifts["a"] != 0.0
+    robot = SimRobot(w)
+    report = execute_plan(Plan(domain="d", state=symbolic(w), actions=(move_to_tray(0, "a", "t", 0.0),)), scene, robot, speed=0.25)
+    assert report.success, report.summary()
+    a, t = w.get("a"), w.get("t")
+    assert a.support == "t" and w.problems() == []
+    assert math.hypot(a.x - t.x, a.y - t.y) < 0.004  # a single arrival goes to the tray's centre

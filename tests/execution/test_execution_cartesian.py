@@ -12,11 +12,12 @@ from plantorv.errors import SafetyError
 from plantorv.execution import kinematics
 from plantorv.execution.mock import MockRobot
 from plantorv.execution.poses import TcpPose, matrix_to_rotvec
-from plantorv.execution.primitives import MotionConfig, closest_approach, for_arm, route
+from plantorv.execution.primitives import MotionConfig, for_arm
 from plantorv.execution.robot import Robot
 from plantorv.execution.runner import dry_run, execute_plan
 from plantorv.execution.safety import SafetyLimits
 from plantorv.execution.sim_robot import SimRobot
+from plantorv.execution.traverse import closest_approach, route
 from plantorv.model.transform import Transform
 from plantorv.planning.plan import Plan
 from plantorv.sim.objects import PALETTE, SimObject

@@ -191,28 +191,39 @@ def test_uncalibrated_scene_asks_for_calibration() -> None:
         grasp_point(bare.objects[0], bare.rig)
 
 
-def _bottle_world(bottle_y: float) -> World:
+def _bottle_world(*bottle_xy: tuple[float, float]) -> World:
     from plantorv.sim.objects import PALETTE, SimObject
 
     w = World()
-    w.add(block("a", "red", 0.30, -0.15))
-    w.add(block("b", "blue", 0.30, 0.15))
-    w.add(SimObject(id="bottle", name="white bottle", kind="cylinder", color="white", rgb=PALETTE["white"],
-                    size_m=(0.06, 0.06, 0.22), x=0.30, y=bottle_y))
+    w.add(block("a", "red", 0.26, -0.15))
+    w.add(block("b", "blue", 0.26, 0.15))
+    for i, (x, y) in enumerate(bottle_xy):
+        w.add(SimObject(id=f"bottle{i}", name="white bottle", kind="cylinder", color="white", rgb=PALETTE["white"],
+                        size_m=(0.06, 0.06, 0.22), x=x, y=y))
     return w
 
 
-@pytest.mark.parametrize(("bottle_y", "over_bottle"), [(0.0, True), (0.03, True), (-0.35, False)])
-def test_a_traverse_rises_over_what_lies_in_its_path_only(bottle_y: float, over_bottle: bool) -> None:
-    w = _bottle_world(bottle_y)
+def _traverse(w: World) -> tuple[list[tuple[float, float, float]], float, float]:
+    """Pick b starting above a: the via and traverse positions, the tallest bottle top, the default height."""
     belief = Belief.from_scene(scene_from_world(w), {}, SymbolicState())
     cfg = MotionConfig()
-    start = TcpPose.top_down(0.30, -0.15, cfg.transit_z_m)  # above block a
-    place = build(belief, MotionStep(kind="pick", object="b"), start, cfg)  # a traverse from a to b
-    traverse = next(wp for wp in place.waypoints if wp.name == "traverse")
-    assert traverse.pose is not None
-    top = belief.pose_of("bottle").top_m[2]
-    if over_bottle:  # the fingertips pass 3 cm over the bottle's top
-        assert traverse.pose.position_m[2] == pytest.approx(top + 0.03, abs=1e-6)
-    else:  # a bottle off to the side does not lift the traverse
-        assert traverse.pose.position_m[2] == pytest.approx(cfg.transit_z_m)
+    pick = build(belief, MotionStep(kind="pick", object="b"), TcpPose.top_down(0.26, -0.15, cfg.transit_z_m), cfg)
+    legs = [tuple(float(v) for v in wp.pose.position_m) for wp in pick.waypoints if wp.name in ("via", "traverse") and wp.pose]
+    tops = [p.top_m[2] for sid, p in belief.poses.items() if sid.startswith("bottle")]
+    return legs, max(tops), cfg.transit_z_m  # type: ignore[return-value]
+
+
+def test_a_traverse_goes_round_a_tall_object_in_its_path() -> None:
+    legs, top, transit = _traverse(_bottle_world((0.26, 0.0)))
+    assert len(legs) == 2 and legs[0][0] > 0.26 + 0.03 + 0.07  # one via, beside the bottle (on the far side)
+    assert all(z == pytest.approx(transit) for _, _, z in legs)  # and the tool stays at the default height
+
+
+def test_a_traverse_rises_over_a_row_of_tall_objects_it_cannot_go_round() -> None:
+    legs, top, _ = _traverse(_bottle_world((0.19, 0.0), (0.26, 0.0), (0.33, 0.0), (0.40, 0.0)))
+    assert len(legs) == 1 and legs[0][2] == pytest.approx(top + 0.03, abs=1e-6)  # fingertips 3 cm over the tops
+
+
+def test_a_tall_object_off_the_path_changes_nothing() -> None:
+    legs, _, transit = _traverse(_bottle_world((0.26, -0.35)))
+    assert len(legs) == 1 and legs[0][2] == pytest.approx(transit)

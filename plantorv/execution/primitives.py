@@ -1,6 +1,6 @@
 """Motion primitives with one fixed, inspectable shape.
 
-pick:  open → rise (to transit height) → [via] → traverse → approach (straight down to approach height)
+pick:  rise (to transit height) → [via] → traverse → open → approach (straight down to approach height)
        → descend (slow) → close → retreat (straight up)
 place: rise → [via] → traverse → approach → descend (slow) → open → retreat
 
@@ -134,7 +134,10 @@ def pick(belief: Belief, step: MotionStep, start: TcpPose, cfg: MotionConfig) ->
     pts, clear_z = plan_traverse(belief, _xy(start), tcp, None, cfg)
     wps = _shape(start, tcp[0], tcp[1], z, grasp.yaw, cfg, Waypoint(name="close", kind="grip", width_m=0.0),
                  clear_z, pts[1:-1])
-    wps.insert(0, Waypoint(name="open", kind="release", width_m=grasp.opening_m))
+    # Open above the target, not where the tool starts: the fingers must not spread into whatever stands
+    # beside the start (a bottle next to the arm's home pose); the grasp check covers the descent.
+    at = next(i for i, wp in enumerate(wps) if wp.name == "traverse") + 1
+    wps.insert(at, Waypoint(name="open", kind="release", width_m=grasp.opening_m))
     # The object keeps this turn and this offset relative to the tool until it is put down.
     belief.grasp_offsets[obj.scene_id] = grasp.yaw - obj.yaw_rad
     belief.grasp_shifts[obj.scene_id] = grasp.shift_m

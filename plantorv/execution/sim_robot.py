@@ -24,7 +24,6 @@ from plantorv.execution.robot import (
     FINGER_PAD_HEIGHT_M,
     FINGER_PAD_WIDTH_M,
     FINGER_THICKNESS_M,
-    GRIPPER_MAX_WIDTH_M,
     GripperState,
     Robot,
 )
@@ -76,7 +75,7 @@ class SimRobot(Robot):
         self._t = 0.0
         self._q = self._home_q.copy()
         self._seg: tuple[np.ndarray, float, float] | None = None  # joints along the line (n+1, 6), t0, t1
-        self._width = GRIPPER_MAX_WIDTH_M
+        self._width = 0.0  # starts closed: the fingers open above the first target (primitives.pick)
         self._grip: tuple[float, float, float, float] | None = None  # w0, w1, t0, t1
         self._grip_closing = False
         self._held: str | None = None

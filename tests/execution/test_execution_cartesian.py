@@ -174,7 +174,7 @@ def test_a_traverse_across_the_base_gets_a_via_point_and_every_leg_passes_the_pa
         w = _via_world(tall)
         (_, prims), = dry_run(_plan(w, "b", "t"), scene_from_world(w))
         pick, place = prims
-        assert [wp.name for wp in pick.waypoints] == ["open", "rise", "traverse", "approach", "descend", "close", "retreat"]
+        assert [wp.name for wp in pick.waypoints] == ["rise", "traverse", "open", "approach", "descend", "close", "retreat"]
         names = [wp.name for wp in place.waypoints]
         assert names[:2] == ["rise", "via"] and names[-5:] == ["traverse", "approach", "descend", "open", "retreat"]
         moves = [wp.pose for wp in place.waypoints if wp.pose is not None]

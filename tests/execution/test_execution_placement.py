@@ -289,3 +289,24 @@ def test_a_grasp_slides_along_the_faces_when_centred_fingers_would_touch_a_neigh
     a, t = w.get("a"), w.get("t")
     assert a.support == "t" and w.problems() == []
     assert math.hypot(a.x - t.x, a.y - t.y) < 0.004  # a single arrival goes to the tray's centre
+
+
+def test_the_fingers_open_above_the_target_not_beside_a_bottle_at_the_start() -> None:
+    # Soak seed 1036: a bottle stood 6 cm from the arm's start pose, and opening the gripper there spread a
+    # finger into it (protective stop before the first move).
+    w = World(name="bottle-at-home")
+    probe = SimRobot(World(name="probe"))
+    probe.connect()
+    start = probe.tcp_pose().position_m
+    probe.close()
+    robot = SimRobot(w)
+    w.add(SimObject(id="bottle", name="white bottle", kind="cylinder", color="white", rgb=PALETTE["white"],
+                    size_m=(0.056, 0.056, 0.16), x=0.203, y=0.114))
+    w.add(block("a", "red", 0.33, -0.10))
+    w.add(tray("t", "red", 0.30, -0.25))
+    report = execute_plan(Plan(domain="d", state=symbolic(w), actions=(move_to_tray(0, "a", "t", 0.0),)), scene_from_world(w), robot, speed=0.25)
+    assert report.success, report.summary()
+    assert math.hypot(start[0] - 0.203, start[1] - 0.114) < 0.08  # the start pose is next to the bottle
+    first_grip = next(i for i, c in enumerate(robot.commands) if c.startswith("gripper"))
+    assert first_grip > 0 and robot.commands[first_grip - 1].startswith("moveL")  # moved away before opening
+    assert robot.commands[0].startswith("moveL")

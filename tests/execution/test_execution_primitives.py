@@ -79,7 +79,7 @@ def test_pick_and_place_have_the_fixed_shape() -> None:
     cfg = MotionConfig()
     start = TcpPose.top_down(0.25, 0.0, 0.25)
     pick = build(belief, MotionStep(kind="pick", object="b_red"), start, cfg)
-    assert [wp.name for wp in pick.waypoints] == ["open", "rise", "traverse", "approach", "descend", "close", "retreat"]
+    assert [wp.name for wp in pick.waypoints] == ["rise", "traverse", "open", "approach", "descend", "close", "retreat"]
     xyz = [wp.pose.position_m for wp in pick.waypoints if wp.pose is not None]
     rise, traverse, approach, descend, retreat = xyz
     assert rise[2] == traverse[2] == cfg.transit_z_m

@@ -52,3 +52,13 @@ def test_a_black_block_under_another_is_its_own_object(top: str) -> None:
     tags, n = _perceive(w, 1.0)
     assert tags == {"black": "black block", "up": f"{top} block", "other": "blue block"}, tags
     assert n == 3
+
+
+def test_the_colour_attribute_agrees_with_the_tag() -> None:
+    # Random scene 4: the white block under a yellow one shows only shaded sides, which measure grey; its
+    # tag is the listed "white block", and the colour the knowledge layer matches trays by must say white.
+    from plantorv.sim.scenes import random_world
+
+    sc, scene = perceive_world(random_world(4, 1), 1.0, seed=4)
+    low = next(scene.get(m.pred_id) for m in sc.matches if m.gt_id == "white_block" and m.pred_id)
+    assert low.tag == "white block" and low.attributes.color == "white", (low.tag, low.attributes, low.description)

@@ -201,7 +201,14 @@ class HeuristicAnnotator:
         best, tag = scored[0]
         runner = scored[1][0] if len(scored) > 1 else min(0.0, best - 4.0)
         conf = p.color_confidence * float(np.clip(0.4 + (best - runner) / 4.0, 0.0, 1.0))
+        color = p.color
         if best < MIN_SCORE or conf < self.min_confidence:
             tag = UNKNOWN_TAG
-        return Annotation(tag=tag, description=desc, color=p.color,
+        else:
+            # The colour attribute must agree with the tag: a shaded white side measures grey, and the
+            # knowledge layer matches objects to trays by colour.
+            named = {w for w in _words(tag) if w in COLOR_WORDS}
+            if len(named) == 1:
+                color = named.pop()
+        return Annotation(tag=tag, description=desc, color=color,
                           shape=p.shape, size_class=p.size_class, confidence=conf)

@@ -9,10 +9,11 @@ shows its floor (low) and what stands on it (other masks), and of its own points
 * ``cover``: the fraction of the inner cells (5 mm) holding points of this mask near its top height;
 * ``floor``: the fraction holding any point of the frame far below that top.
 
-A low, wide mask (top 1.5–9 cm, footprint at least 9 × 6 cm) with ``cover`` under ``max_cover`` and
-``floor`` over ``min_floor`` is marked ``kind_hint="tray"``, which the annotator and the grounding (grasp
-point on the floor, footprint from the rim) use. A box with a block on top keeps its top face around the
-block, and nothing lower shows inside its outline, so it stays a box.
+A low, wide mask (top 1.5–9 cm, footprint at least 9 × 6 cm) with ``floor`` over ``min_floor`` and
+``cover`` under ``max_cover`` (or ``floor`` over ``sure_floor``, whatever the cover: blocks of the tray's
+own colour level with its rim) is marked ``kind_hint="tray"``, which the annotator and the grounding
+(grasp point on the floor, footprint from the rim) use. A box, even with a block on top, shows nothing
+lower inside its outline, so it stays a box.
 """
 
 from __future__ import annotations
@@ -37,8 +38,11 @@ class HollowConfig:
     min_short_m: float = 0.06
     inset_m: float = 0.015  # walls plus mixed pixels: the inner rectangle starts this far in
     cell_m: float = 0.005
-    max_cover: float = 0.35
+    max_cover: float = 0.6  # a same-colour block at rim height fills ~0.4; solid boxes measure ~1
     min_floor: float = 0.08
+    # Floor seen over this much of the inside is a tray whatever the cover (two blocks of its colour
+    # level with the rim); solid boxes and cylinders show at most 0.02 (mixed pixels at their edges).
+    sure_floor: float = 0.15
 
 
 @dataclass(frozen=True, slots=True)
@@ -105,7 +109,7 @@ def measure_hollow(ab: np.ndarray, h: np.ndarray, valid: np.ndarray, mask: np.nd
 
 def is_hollow(m: Hollowness | None, cfg: HollowConfig) -> bool:
     return (m is not None and m.long_m >= cfg.min_long_m and m.short_m >= cfg.min_short_m
-            and m.cover < cfg.max_cover and m.floor > cfg.min_floor)
+            and m.floor > cfg.min_floor and (m.cover < cfg.max_cover or m.floor >= cfg.sure_floor))
 
 
 def mark_hollow(ctx: FrameContext, segments: list[Segment], h: np.ndarray,

@@ -2,9 +2,9 @@
 for the segmenter to find enclosed by the rim — is still a tray; a box, alone or with a block on top,
 stays a box.
 
-The two JSON worlds are closed-loop states after the robot had sorted blocks in the soak (seeds 1008 and
-1016): before this step the filled pink tray and the yellow tray holding yellow blocks were tagged blocks,
-and the next attempt lost sight of its tray.
+The JSON worlds are closed-loop states after the robot had sorted blocks in the soak (seeds 1008, 1016,
+1060, 1170): before this step the filled pink tray and the yellow tray holding yellow blocks were tagged
+blocks, and the next attempt lost sight of its tray.
 """
 
 from __future__ import annotations
@@ -34,6 +34,17 @@ def test_a_tray_full_of_blocks_is_still_a_tray(name: str, tray: str) -> None:
     sc, tags = _perceive(World.load(DATA / name), 1.0)
     assert tags[tray] == tray.replace("_", " "), tags
 
+
+
+@pytest.mark.parametrize(("name", "color"), [("hollow_purple_block_level_with_rim.json", "purple"),
+                                             ("hollow_pink_block_level_with_rim.json", "pink")])
+def test_a_block_of_the_trays_colour_level_with_its_rim_is_cut_out(name: str, color: str) -> None:
+    # Soak seeds 1170 and 1060 after sorting: the block's top was level with the rim, so tray and block
+    # were one mask, tagged a block, and the block was lost.
+    w = World.load(DATA / name)
+    sc, tags = _perceive(w, 1.0)
+    ours = [o.id for o in w.objects if o.color == color]
+    assert all(tags[i] == w.get(i).name for i in ours), {i: tags[i] for i in ours}
 
 def _box_world(with_block: bool) -> World:
     w = World(name="box")

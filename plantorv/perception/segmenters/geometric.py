@@ -26,6 +26,8 @@
 8. A block in a tray of its own colour that still ended up in the tray's label (depth-continuous with the
    wall behind it) is cut out by height: in the table plane, a tray's points well above its floor that
    form a patch much wider than a wall are an object standing on the floor (:mod:`geometric_instray`).
+   Trays the enclosure test of step 5 missed (a floor the blocks fill) are recognised by their shape
+   first (:mod:`plantorv.perception.hollow`).
 9. A stack of one colour is cut where its upward-facing points show a second top face a block's height
    below the first (:mod:`geometric_stacks`).
 """
@@ -41,6 +43,7 @@ from scipy import ndimage
 from plantorv.logs import get_logger
 from plantorv.perception.base import BackendOptions, FrameContext, Segment
 from plantorv.perception.filters import FilterConfig
+from plantorv.perception.hollow import HollowConfig, is_hollow, measure_hollow
 from plantorv.perception.plane import fit_support_plane, heights, plane_basis
 from plantorv.perception.segmenters.geometric_chroma import chroma_distance as _chroma_distance
 from plantorv.perception.segmenters.geometric_chroma import chromaticity as _chromaticity
@@ -141,6 +144,7 @@ class GeometricSegmenter:
         basis = plane_basis(plane).astype(np.float32)
         ab = ctx.points_camera @ basis[:2].T  # (H, W, 2) coordinates in the table plane
         labels = enclosed_regions(labels, h, chroma, cfg, kinds, ab)
+        _hollow_kinds(labels, h, ab, kinds)
         labels = absorb_rim_pieces(labels, h, chroma, cfg, kinds, ab)
         labels = split_standing(labels, h, cfg, kinds, ab, depth_edges)
         labels = split_stacks(labels, h, ctx.points_camera, plane, kinds, fragment)
@@ -154,6 +158,19 @@ class GeometricSegmenter:
             segs.append(Segment(mask=m, score=1.0, kind_hint=kinds.get(int(k))))
         log.info("geometric: %d segments (%d trays)", len(segs), sum(s.kind_hint == "tray" for s in segs))
         return segs
+
+
+def _hollow_kinds(labels: np.ndarray, h: np.ndarray, ab: np.ndarray, kinds: dict[int, str]) -> None:
+    """Trays the enclosure test missed (blocks fill the floor, or one of the tray's own colour stands
+    level with the rim) by their shape (:mod:`plantorv.perception.hollow`), so that the steps after it
+    treat them as trays: rim pieces rejoin them, blocks standing in them are cut out."""
+    cfg = HollowConfig()
+    valid = np.isfinite(h) & np.isfinite(ab).all(axis=-1)
+    for k, sl in enumerate(ndimage.find_objects(labels), start=1):
+        if sl is None or kinds.get(k) == "tray":
+            continue
+        if is_hollow(measure_hollow(ab, h, valid, labels == k, cfg), cfg):
+            kinds[k] = "tray"
 
 
 def _depth_edges(depth: np.ndarray, cfg: GeometricConfig) -> np.ndarray:

@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 from bench.common import Row
+from plantorv.errors import PlanningError
 from plantorv.knowledge.state import Arm, Atom, Goal, ObjectSymbol, SymbolicState
 from plantorv.planning import convert, engines
 from plantorv.planning.solve import plan_goal, portfolio, prepare, schedule
@@ -57,8 +58,13 @@ def tower_task(n: int) -> tuple[SymbolicState, Goal]:
 
 
 def _accept(problem: object) -> object:
+    # As in plan_goal: an invalid plan (LPG's -quality mode now and then returns one with unmet goals) is
+    # rejected, and the race goes on, rather than ending the benchmark.
     def accept(o: engines.EngineOutcome) -> bool:
-        convert.validate(problem, convert.to_up_plan(problem, o.actions), o.engine)
+        try:
+            convert.validate(problem, convert.to_up_plan(problem, o.actions), o.engine)
+        except PlanningError:
+            return False
         return True
 
     return accept

@@ -22,6 +22,7 @@ from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
+from scipy import ndimage
 
 from plantorv.logs import get_logger
 from plantorv.perception.base import FrameContext, Segment
@@ -54,10 +55,34 @@ class Hollowness:
     floor: float
 
 
+Window = tuple[slice, slice]
+
+
+def window(box: Window, shape: tuple[int, ...]) -> Window:
+    """The mask's image box grown by a tenth of its size (at least 4 px): it holds every pixel whose point
+    lies inside the object's footprint (a tray's floor is seen through the rim's opening, within the rim's
+    own image outline)."""
+    ys, xs = box
+    my = max(4, (ys.stop - 1 - ys.start) // 10)
+    mx = max(4, (xs.stop - 1 - xs.start) // 10)
+    return (slice(max(0, ys.start - my), min(shape[0], ys.stop + my)),
+            slice(max(0, xs.start - mx), min(shape[1], xs.stop + mx)))
+
+
 def measure_hollow(ab: np.ndarray, h: np.ndarray, valid: np.ndarray, mask: np.ndarray,
                    cfg: HollowConfig) -> Hollowness | None:
     """``ab`` (H, W, 2) table-plane coordinates of every pixel, ``h`` its height, ``valid`` where both
     are known; ``mask`` the object. None when the mask has too few points to say."""
+    box = ndimage.find_objects(mask.astype(np.uint8))
+    if not box or box[0] is None:
+        return None
+    win = window(box[0], mask.shape)
+    return measure_window(ab[win], h[win], valid[win], mask[win], cfg)
+
+
+def measure_window(ab: np.ndarray, h: np.ndarray, valid: np.ndarray, mask: np.ndarray,
+                   cfg: HollowConfig) -> Hollowness | None:
+    """:func:`measure_hollow` on arrays already cut to the mask's :func:`window`."""
     own = mask & valid
     hv = h[own]
     if hv.size < 30:
@@ -78,17 +103,10 @@ def measure_hollow(ab: np.ndarray, h: np.ndarray, valid: np.ndarray, mask: np.nd
     ax = np.array([np.cos(t), np.sin(t)], np.float32)
     ay = np.array([-np.sin(t), np.cos(t)], np.float32)
     hx, hy = rw / 2.0 - cfg.inset_m, rh / 2.0 - cfg.inset_m
-    # Candidate pixels: the mask's image box grown by a margin holds every pixel whose point lies inside
-    # its footprint (the floor is seen through the rim's opening, within the rim's own image outline).
-    ys, xs = np.nonzero(mask)
-    my = max(4, (int(ys.max()) - int(ys.min())) // 10)
-    mx = max(4, (int(xs.max()) - int(xs.min())) // 10)
-    y0, y1 = max(0, int(ys.min()) - my), min(mask.shape[0], int(ys.max()) + my + 1)
-    x0, x1 = max(0, int(xs.min()) - mx), min(mask.shape[1], int(xs.max()) + mx + 1)
-    sab = ab[y0:y1, x0:x1].reshape(-1, 2)
-    sh = h[y0:y1, x0:x1].reshape(-1)
-    sv = valid[y0:y1, x0:x1].reshape(-1)
-    sm = mask[y0:y1, x0:x1].reshape(-1)
+    sab = ab.reshape(-1, 2)
+    sh = h.reshape(-1)
+    sv = valid.reshape(-1)
+    sm = mask.reshape(-1)
     d = sab - np.array([cx, cy], np.float32)
     u, v = d @ ax, d @ ay
     inside = sv & (np.abs(u) < hx) & (np.abs(v) < hy)
@@ -120,11 +138,17 @@ def mark_hollow(ctx: FrameContext, segments: list[Segment], h: np.ndarray,
     if not todo or ctx.support_plane is None:
         return segments
     basis = plane_basis(ctx.support_plane).astype(np.float32)
-    ab = ctx.points_camera.astype(np.float32) @ basis[:2].T
-    valid = np.isfinite(h) & np.isfinite(ab).all(axis=-1)
     out = list(segments)
     for i in todo:
-        m = measure_hollow(ab, h, valid, segments[i].mask, cfg)
+        mask = np.asarray(segments[i].mask, dtype=bool)
+        box = ndimage.find_objects(mask.astype(np.uint8))
+        if not box or box[0] is None:
+            continue
+        # Only the mask's window goes to the table plane: the rest of the image says nothing about it.
+        win = window(box[0], mask.shape)
+        ab = ctx.points_camera[win].astype(np.float32) @ basis[:2].T
+        valid = np.isfinite(h[win]) & np.isfinite(ab).all(axis=-1)
+        m = measure_window(ab, h[win], valid, mask[win], cfg)
         if is_hollow(m, cfg):
             assert m is not None
             log.info("mask %d is hollow (rim %.0f mm, %.0f x %.0f mm, cover %.2f, floor %.2f): a tray", i,

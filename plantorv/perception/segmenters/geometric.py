@@ -43,7 +43,7 @@ from scipy import ndimage
 from plantorv.logs import get_logger
 from plantorv.perception.base import BackendOptions, FrameContext, Segment
 from plantorv.perception.filters import FilterConfig
-from plantorv.perception.hollow import HollowConfig, is_hollow, measure_hollow
+from plantorv.perception.hollow import HollowConfig, is_hollow, measure_window, window
 from plantorv.perception.plane import fit_support_plane, heights, plane_basis
 from plantorv.perception.segmenters.geometric_chroma import chroma_distance as _chroma_distance
 from plantorv.perception.segmenters.geometric_chroma import chromaticity as _chromaticity
@@ -137,7 +137,7 @@ class GeometricSegmenter:
         dark = chroma[..., 2] < cfg.dark_intensity * float(ref[2])
         labels = _keep_dark_apart(labels, _assign_nearest(labels, cand & valid), dark)
         labels = _join_same_color(labels, _assign_nearest(labels, cand), chroma, cfg)
-        labels = _label_orphans(labels, cand, valid & (h > cfg.min_height_m), fragment, h)
+        labels = _label_orphans(labels, cand, valid & (h > cfg.min_height_m), fragment)
         labels = _merge_continuous(labels, depth, chroma, cfg)
 
         kinds: dict[int, str] = {}
@@ -169,7 +169,8 @@ def _hollow_kinds(labels: np.ndarray, h: np.ndarray, ab: np.ndarray, kinds: dict
     for k, sl in enumerate(ndimage.find_objects(labels), start=1):
         if sl is None or kinds.get(k) == "tray":
             continue
-        if is_hollow(measure_hollow(ab, h, valid, labels == k, cfg), cfg):
+        win = window(sl, labels.shape)
+        if is_hollow(measure_window(ab[win], h[win], valid[win], labels[win] == k, cfg), cfg):
             kinds[k] = "tray"
 
 
@@ -356,21 +357,15 @@ def _depth_field_of_view(valid: np.ndarray) -> np.ndarray:
     return fov.astype(bool)
 
 
-def _label_orphans(labels: np.ndarray, cand: np.ndarray, high: np.ndarray, min_area: int,
-                   h: np.ndarray | None = None) -> np.ndarray:
+def _label_orphans(labels: np.ndarray, cand: np.ndarray, high: np.ndarray, min_area: int) -> np.ndarray:
     """Candidate pieces that received no label at all (e.g. a black object whose depth is mostly
     missing, so every core fragment was too small) become objects of their own — if some of their
-    pixels do have depth above the table (a dark background region without depth has none), or if
-    they hold up an object: a black block under another shows only side faces without any depth, but
-    the object resting on it touches it and floats a block's height above the table."""
+    pixels do have depth above the table (a dark background region without depth has none)."""
     orphan = (cand & (labels == 0)).astype(np.uint8)
     n, lab, stats, _ = cv2.connectedComponentsWithStats(orphan, connectivity=8)
     raised = np.bincount(lab[high & (orphan > 0)], minlength=n)
     area = stats[:, cv2.CC_STAT_AREA]
     ok = (area >= min_area) & (raised >= np.maximum(3, 0.02 * area))
-    if h is not None:
-        for i in np.flatnonzero(~ok[1:] & (area[1:] >= min_area)) + 1:
-            ok[i] = _holds_up(lab, int(i), stats[i], labels, h)
     big = np.flatnonzero(ok[1:]) + 1
     if big.size == 0:
         return labels
@@ -380,29 +375,3 @@ def _label_orphans(labels: np.ndarray, cand: np.ndarray, high: np.ndarray, min_a
     sel = lut[lab] > 0
     out[sel] = lut[lab][sel]
     return out
-
-
-HOLDS_UP_MIN_M = 0.02  # the lowest visible point of an object resting on a hidden support is this high
-
-
-def _holds_up(lab: np.ndarray, i: int, stat: np.ndarray, labels: np.ndarray, h: np.ndarray) -> bool:
-    """Does orphan piece ``i`` touch, from below in the image, a labelled object whose visible body
-    floats above the table (so something it rests on is there)?"""
-    x, y, w, hh = (int(v) for v in stat[:4])
-    y0, y1 = max(0, y - 3), min(lab.shape[0], y + hh + 3)
-    x0, x1 = max(0, x - 3), min(lab.shape[1], x + w + 3)
-    piece = lab[y0:y1, x0:x1] == i
-    ring = cv2.dilate(piece.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool) & ~piece
-    touching = np.unique(labels[y0:y1, x0:x1][ring])
-    ys = np.nonzero(piece)[0]
-    piece_mid = float(ys.mean())
-    for k in touching[touching > 0]:
-        m = labels == k
-        hv = h[m]
-        hv = hv[np.isfinite(hv)]
-        if hv.size < 20:
-            continue
-        above = float(np.nonzero(m)[0].mean()) < piece_mid  # the object sits higher in the image
-        if above and float(np.percentile(hv, 5)) >= HOLDS_UP_MIN_M:
-            return True
-    return False

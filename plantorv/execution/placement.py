@@ -33,6 +33,7 @@ from plantorv.geometry.placing import (  # noqa: F401  (the tray search is share
     SPOT_STEP_M,
     Held,
     Tray,
+    along_tool_x,
     openings,
     place_at,
     tray_search,
@@ -93,7 +94,7 @@ def choose_grasp(belief: Belief, symbol: str, tip_z: float) -> Grasp:
         tries += [(abs(sh), yaw, across, sh) for sh in shifts]
     tries.sort(key=lambda t: t[0])  # stable: the yaw order holds within one shift
     for _, yaw, across, shift in tries:
-        x, y = me.xy[0] + shift * math.cos(yaw), me.xy[1] + shift * math.sin(yaw)
+        x, y = along_tool_x(*me.xy, yaw, shift)
         for opening in openings(across):
             hit = first_hit(finger_footprints(x, y, yaw, across / 2.0, opening / 2.0), obs, tip_z, FINGER_CLEARANCE_M)
             if hit is None:

@@ -24,7 +24,7 @@ from plantorv.execution.safety import SafetyLimits
 from plantorv.execution.targets import Belief
 from plantorv.execution.traverse import grasp_depth as _grasp_depth
 from plantorv.execution.traverse import plan_traverse
-from plantorv.geometry.placing import FINGER_DEPTH_M, TRAY_DROP_M
+from plantorv.geometry.placing import FINGER_DEPTH_M, TRAY_DROP_M, along_tool_x
 from plantorv.model.base import Frozen
 from plantorv.model.transform import Transform
 from plantorv.planning.plan import MotionStep
@@ -130,7 +130,7 @@ def pick(belief: Belief, step: MotionStep, start: TcpPose, cfg: MotionConfig) ->
     obj = belief.pose_of(step.object)
     z = obj.top_m[2] - _grasp_depth(obj, cfg)
     grasp = placement.choose_grasp(belief, step.object, z)
-    tcp = (obj.xy[0] + grasp.shift_m * math.cos(grasp.yaw), obj.xy[1] + grasp.shift_m * math.sin(grasp.yaw))
+    tcp = along_tool_x(*obj.xy, grasp.yaw, grasp.shift_m)
     pts, clear_z = plan_traverse(belief, _xy(start), tcp, None, cfg)
     wps = _shape(start, tcp[0], tcp[1], z, grasp.yaw, cfg, Waypoint(name="close", kind="grip", width_m=0.0),
                  clear_z, pts[1:-1])
@@ -174,8 +174,7 @@ def place(belief: Belief, step: MotionStep, start: TcpPose, cfg: MotionConfig) -
     obj = belief.pose_of(step.object)
     tgt, spot = place_target(belief, step, cfg, _yaw_of(start))  # the object turns with the tool
     z = tgt.bottom_z + obj.height_m - _grasp_depth(obj, cfg)
-    shift = belief.grasp_shifts.get(obj.scene_id, 0.0)
-    tcp = (tgt.x + shift * math.cos(spot.tool_yaw), tgt.y + shift * math.sin(spot.tool_yaw))
+    tcp = along_tool_x(tgt.x, tgt.y, spot.tool_yaw, belief.grasp_shifts.get(obj.scene_id, 0.0))
     pts, clear_z = plan_traverse(belief, _xy(start), tcp, obj, cfg)
     wps = _shape(start, tcp[0], tcp[1], z, spot.tool_yaw, cfg, Waypoint(name="open", kind="release", width_m=spot.opening_m),
                  clear_z, pts[1:-1])

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from plantorv.errors import ExecutionError
-from plantorv.execution.clearance import obstacles
+from plantorv.execution.clearance import Obstacle, obstacles
 from plantorv.execution.targets import Belief, ObjectPose
 from plantorv.sim.objects import Footprint
 
@@ -61,11 +61,20 @@ def clear_height(belief: Belief, start_xy: tuple[float, float], end_xy: tuple[fl
     ``end_xy`` sweeps over, with what the tool carries hanging below the fingertips (a tall bottle must
     not be swept through at the default height). Only the corridor counts: a bottle elsewhere on the
     table must not lift every traverse out of the UR3's reach at the far edge of the workspace."""
-    corridor = _corridor(start_xy, end_xy, _sweep_half(belief, carried))
+    tops = [o.top_z for o in _in_corridor(belief, start_xy, end_xy, carried)]
+    return (max(tops) if tops else 0.0) + _hanging(carried, cfg) + TRANSIT_CLEARANCE_M
+
+
+def _in_corridor(belief: Belief, a: Point, b: Point, carried: ObjectPose | None) -> list[Obstacle]:
+    """Obstacles (all but what is carried) whose outline the straight traverse from ``a`` to ``b`` sweeps."""
+    corridor = _corridor(a, b, _sweep_half(belief, carried))
     exclude = {carried.scene_id} if carried is not None else set()
-    tops = [o.top_z for o in obstacles(belief.poses.values(), exclude) if corridor.overlaps(o.footprint)]
-    hanging = (carried.height_m - grasp_depth(carried, cfg)) if carried is not None else 0.0
-    return (max(tops) if tops else 0.0) + hanging + TRANSIT_CLEARANCE_M
+    return [o for o in obstacles(belief.poses.values(), exclude) if corridor.overlaps(o.footprint)]
+
+
+def _hanging(carried: ObjectPose | None, cfg: MotionConfig) -> float:
+    """How far what the tool carries hangs below the fingertips."""
+    return (carried.height_m - grasp_depth(carried, cfg)) if carried is not None else 0.0
 
 
 def closest_approach(a: tuple[float, float], b: tuple[float, float], c: tuple[float, float]) -> float:
@@ -131,11 +140,8 @@ def plan_traverse(belief: Belief, start_xy: Point, end_xy: Point, carried: Objec
     if height <= cfg.transit_z_m or len(pts) != 2:
         return pts, height
     half = _sweep_half(belief, carried)
-    hanging = (carried.height_m - grasp_depth(carried, cfg)) if carried is not None else 0.0
-    exclude = {carried.scene_id} if carried is not None else set()
-    corridor = _corridor(start_xy, end_xy, half)
-    tall = sorted((o for o in obstacles(belief.poses.values(), exclude)
-                   if o.top_z + hanging + TRANSIT_CLEARANCE_M > cfg.transit_z_m and corridor.overlaps(o.footprint)),
+    lift = _hanging(carried, cfg) + TRANSIT_CLEARANCE_M
+    tall = sorted((o for o in _in_corridor(belief, start_xy, end_xy, carried) if o.top_z + lift > cfg.transit_z_m),
                   key=lambda o: -o.top_z)
     (sx, sy), (ex, ey) = start_xy, end_xy
     length = math.hypot(ex - sx, ey - sy)

@@ -116,6 +116,12 @@ class Placed:
     opening_m: float
 
 
+def along_tool_x(x: float, y: float, tool_yaw: float, d: float) -> tuple[float, float]:
+    """(x, y) moved ``d`` along the tool x axis at ``tool_yaw``: where the TCP is for a grasp slid ``d``
+    along the gripped faces from the object's centre."""
+    return x + d * math.cos(tool_yaw), y + d * math.sin(tool_yaw)
+
+
 def openings(across_m: float) -> list[float]:
     """Openings to try, widest first; none when the object does not fit the stroke."""
     if across_m > GRIPPER_MAX_WIDTH_M - MIN_GRIP_MARGIN_M:
@@ -191,7 +197,7 @@ def place_at(held: Held, x: float, y: float, base_yaw: float, obs: Sequence[S], 
             if hits is not None:
                 hits.append(hit)
             continue  # a quarter turn changes only a non-square body's outline; try it anyway
-        tx, ty = x + held.shift_m * math.cos(tool_yaw), y + held.shift_m * math.sin(tool_yaw)
+        tx, ty = along_tool_x(x, y, tool_yaw, held.shift_m)
         for opening in openings(held.across_m) or [GRIPPER_MAX_WIDTH_M]:
             fingers = finger_footprints(tx, ty, tool_yaw, held.across_m / 2.0, opening / 2.0)
             hit = first_hit(fingers, obs, held.tip_z, FINGER_CLEARANCE_M)

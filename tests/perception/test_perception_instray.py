@@ -11,26 +11,17 @@ import math
 from pathlib import Path
 
 import pytest
+from perception_simworld import perceive_world
 
-from plantorv.model.frame import RGBDFrame
-from plantorv.perception.pipeline import perceive
-from plantorv.perception.simcheck import Score, score
-from plantorv.sim.groundtruth import ground_truth
-from plantorv.sim.render import RenderSettings, render
-from plantorv.sim.rig import default_rig
+from plantorv.perception.simcheck import Score
 from plantorv.sim.world import World
 
 DATA = Path(__file__).parent / "data"
 
 
 def _score(world: World, scale: float) -> tuple[Score, int]:
-    rig = default_rig(scale)
-    settings = RenderSettings(seed=0, aruco=False)
-    res = render(world, rig, settings)
-    truth = ground_truth(world, rig, res, settings)
-    frame = RGBDFrame(rig=rig, rgb=res.rgb, depth=res.depth, name=world.name)
-    scene = perceive(frame, labels=world.labels)
-    return score(scene, truth), len(scene.objects)
+    sc, scene = perceive_world(world, scale)
+    return sc, len(scene.objects)
 
 
 def _lost(sc: Score) -> list[str]:

@@ -81,6 +81,15 @@ def read_depth(path: str | Path) -> np.ndarray:
     return img
 
 
+def read_labels_image(path: str | Path) -> np.ndarray:
+    """An instance-label image: single-channel 8- or 16-bit ids (0 = background), as int32."""
+    img = _read(path, cv2.IMREAD_UNCHANGED, "instance-label")
+    if img.ndim != 2 or img.dtype not in (np.uint8, np.uint16):
+        raise InputError(f"instance labels must be a single-channel 8/16-bit image, got shape {img.shape} "
+                         f"dtype {img.dtype}", source=path)
+    return img.astype(np.int32)
+
+
 def write_rgb(path: str | Path, rgb: np.ndarray) -> Path:
     bgr = cv2.cvtColor(np.asarray(rgb), cv2.COLOR_RGB2BGR)
     return _write(path, bgr)

@@ -29,6 +29,7 @@ import numpy as np
 
 from plantorv.model.frame import RGBDFrame
 from plantorv.model.scene import Plane
+from plantorv.perception.table import TableModel
 
 
 @dataclass(frozen=True, slots=True)
@@ -53,6 +54,8 @@ class FrameContext:
     ``depth_m``: (H, W) float32 metres in the colour image, NaN where invalid.
     ``points_camera``: (H, W, 3) float32 colour-camera points in metres (NaN where invalid).
     ``support_plane``: the table plane in the colour-camera frame, when already estimated.
+    ``table``: the table's noise and extent (:class:`plantorv.perception.table.TableModel`), when known:
+    only points over it can be objects.
     """
 
     frame: RGBDFrame
@@ -60,6 +63,7 @@ class FrameContext:
     points_camera: np.ndarray
     labels: tuple[str, ...] | None = None
     support_plane: Plane | None = None
+    table: TableModel | None = None
 
     @property
     def rgb(self) -> np.ndarray:

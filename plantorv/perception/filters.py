@@ -15,7 +15,12 @@ Rules, in order (perception-and-evaluation.md §3.2 for the paper's values):
    ``robot_base_radius_m`` of the base frame's z axis are the robot's own base (a UR3 base is a 64 mm
    cylinder at the origin), not a workspace object. A mask made mostly (≥ ``robot_fraction`` of its
    valid points) of such pixels is dropped; any other mask loses them (mixed pixels at the base's foot).
-6. **redundancy**, a consistent rule (unlike the paper's, which keeps the larger mask of a pair at IoU
+6. **off the table** (when the table's extent is known, :mod:`plantorv.perception.table`): a mask with
+   more than ``off_table_fraction`` of its points outside the extent is the floor, furniture or a wall.
+7. **floating** (:mod:`plantorv.perception.support`): a mask whose lowest points are more than
+   ``max_lift_m`` above the table and that touches no supported mask hangs in the air (a lamp, a hand,
+   the robot's gripper), applied after redundancy.
+8. **redundancy**, a consistent rule (unlike the paper's, which keeps the larger mask of a pair at IoU
    (0.01, 0.4] and the smaller above 0.4, against its own docstring): two masks with IoU ≥
    ``iou_duplicate`` are the same object and the one with the higher score survives (ties: the larger).
    A mask lying mostly (≥ ``containment``) inside a larger one is *not* dropped — a block in a tray, a
@@ -34,6 +39,7 @@ import numpy as np
 from plantorv.logs import get_logger
 from plantorv.model.transform import Transform
 from plantorv.perception.base import Segment
+from plantorv.perception.support import off_table_share, unsupported
 
 log = get_logger("perception")
 
@@ -54,6 +60,8 @@ class FilterConfig:
     # A mask that fills less than this share of its own bounding box is scattered pixels (a shadow edge,
     # a rim sliver left after carving), not an object; real objects, even thin diagonal ones, fill more.
     min_bbox_fill: float | None = 0.12
+    off_table_fraction: float | None = 0.5
+    max_lift_m: float | None = 0.06
 
 
 PAPER_FILTERS = FilterConfig()
@@ -80,10 +88,11 @@ def robot_base_pixels(points_camera: np.ndarray, t_base_camera: Transform | None
 
 def apply_filters(
     segments: list[Segment], config: FilterConfig | None = None, heights_m: np.ndarray | None = None,
-    robot_px: np.ndarray | None = None,
+    robot_px: np.ndarray | None = None, over_table: np.ndarray | None = None,
 ) -> tuple[list[Segment], list[Dropped]]:
-    """Filter ``segments``; ``heights_m`` (H, W) above the support plane enables the plane rule and
-    ``robot_px`` (H, W, from :func:`robot_base_pixels`) the robot-base rule."""
+    """Filter ``segments``; ``heights_m`` (H, W) above the support plane enables the plane and floating
+    rules, ``robot_px`` (H, W, from :func:`robot_base_pixels`) the robot-base rule and ``over_table``
+    (H, W: the point lies over the table's extent) the off-table rule."""
     cfg = config or PAPER_FILTERS
     dropped: list[Dropped] = []
     survivors: list[tuple[int, Segment]] = []
@@ -102,13 +111,24 @@ def apply_filters(
         area = int(m.sum())
         pct = 100.0 * area / m.size if m.size else 0.0
         reason = _single_reason(m, area, pct, cfg, heights_m)
+        if not reason and over_table is not None and heights_m is not None and cfg.off_table_fraction is not None:
+            off = off_table_share(m, over_table, heights_m)
+            if off > cfg.off_table_fraction:
+                reason = f"off the table: {off:.0%} of its points lie outside the table's extent"
         if reason:
             dropped.append(Dropped(i, reason))
             continue
         if cfg.large_area_pct is not None and pct > cfg.large_area_pct and s.kind_hint is None:
             s = replace(s, kind_hint="robot")
         survivors.append((i, s if s.mask.dtype == bool else replace(s, mask=m)))
-    kept = _dedupe(survivors, cfg, dropped)
+    pairs = _dedupe(survivors, cfg, dropped)
+    if heights_m is not None and cfg.max_lift_m is not None and pairs:
+        floating = dict(unsupported([s.mask for _, s in pairs], heights_m, cfg.max_lift_m))
+        for j, lift in floating.items():
+            dropped.append(Dropped(pairs[j][0], f"floating: its lowest points are {lift * 100:.0f} cm above the "
+                                                "table and it touches nothing that stands on it"))
+        pairs = [p for j, p in enumerate(pairs) if j not in floating]
+    kept = [s for _, s in pairs]
     for d in dropped:
         log.info("filter: dropped mask %d: %s", d.index, d.reason)
     return kept, dropped
@@ -144,7 +164,8 @@ def _single_reason(m: np.ndarray, area: int, pct: float, cfg: FilterConfig, heig
     return ""
 
 
-def _dedupe(items: list[tuple[int, Segment]], cfg: FilterConfig, dropped: list[Dropped]) -> list[Segment]:
+def _dedupe(items: list[tuple[int, Segment]], cfg: FilterConfig, dropped: list[Dropped]
+            ) -> list[tuple[int, Segment]]:
     # Visit larger masks first so containers are known before what they contain.
     order = sorted(items, key=lambda t: -int(t[1].mask.sum()))
     kept: list[tuple[int, Segment]] = []
@@ -182,6 +203,5 @@ def _dedupe(items: list[tuple[int, Segment]], cfg: FilterConfig, dropped: list[D
             dropped.append(Dropped(i, reason))
         else:
             final.append((i, s))
-    kept = final
-    kept.sort(key=lambda t: t[0])
-    return [s for _, s in kept]
+    final.sort(key=lambda t: t[0])
+    return final

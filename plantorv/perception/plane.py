@@ -45,18 +45,11 @@ def _oriented(n: np.ndarray, d: float) -> tuple[np.ndarray, float]:
     return (n, d) if d > 0 else (-n, -d)
 
 
-def fit_support_plane(points: np.ndarray, config: PlaneFitConfig | None = None) -> Plane:
-    """``points``: (H, W, 3) or (N, 3) camera-frame points, NaN invalid."""
-    cfg = config or PlaneFitConfig()
-    p = np.asarray(points, dtype=np.float32).reshape(-1, 3)
-    p = p[np.isfinite(p[:, 2])]
-    if p.shape[0] < 50:
-        raise PerceptionError(f"only {p.shape[0]} valid depth points: too few to find the table plane")
-    rng = np.random.default_rng(cfg.seed)
-    if p.shape[0] > cfg.refine_points:  # 200k points pin a plane to far below sensor noise
-        p = p[rng.choice(p.shape[0], size=cfg.refine_points, replace=False)]
-    sample = p[rng.choice(p.shape[0], size=min(cfg.sample_points, p.shape[0]), replace=False)]
+def _ransac_one(p: np.ndarray, sample: np.ndarray, cfg: PlaneFitConfig, rng: np.random.Generator
+                ) -> tuple[np.ndarray, float] | None:
     m = sample.shape[0]
+    if m < 3:
+        return None
     tri = rng.integers(0, m, size=(cfg.iterations, 3))
     a, b, c = sample[tri[:, 0]], sample[tri[:, 1]], sample[tri[:, 2]]
     normals = np.cross(b - a, c - a)
@@ -65,7 +58,7 @@ def fit_support_plane(points: np.ndarray, config: PlaneFitConfig | None = None) 
     normals = normals[good] / norms[good, None]
     ds = -np.einsum("ij,ij->i", normals, a[good])
     if normals.shape[0] == 0:
-        raise PerceptionError("depth points are degenerate (all collinear); cannot find the table plane")
+        return None
     dist = np.abs(sample @ normals.T + ds)  # (m, hypotheses)
     counts = (dist < cfg.inlier_m).sum(axis=0)
     best = int(np.argmax(counts))
@@ -75,8 +68,48 @@ def fit_support_plane(points: np.ndarray, config: PlaneFitConfig | None = None) 
         if inl.shape[0] < 3:
             break
         n, d = _fit_lstsq(inl)
-    n, d = _oriented(n, d)
-    frac = float(np.mean(np.abs(p @ n + d) < cfg.inlier_m))
+    return _oriented(n, d)
+
+
+def ransac_planes(points: np.ndarray, config: PlaneFitConfig | None = None, max_planes: int = 1
+                  ) -> list[tuple[np.ndarray, float, float]]:
+    """Up to ``max_planes`` planes found one after another, each on the points the previous left:
+    (unit normal towards the camera, d, share of ``points`` within the inlier band), biggest first.
+    ``points``: (N, 3)."""
+    cfg = config or PlaneFitConfig()
+    p = np.asarray(points, dtype=np.float32).reshape(-1, 3)
+    p = p[np.isfinite(p[:, 2])]
+    rng = np.random.default_rng(cfg.seed)
+    if p.shape[0] > cfg.refine_points:  # 200k points pin a plane to far below sensor noise
+        p = p[rng.choice(p.shape[0], size=cfg.refine_points, replace=False)]
+    rest = p
+    out: list[tuple[np.ndarray, float, float]] = []
+    for _ in range(max_planes):
+        if rest.shape[0] < 50:
+            break
+        sample = rest[rng.choice(rest.shape[0], size=min(cfg.sample_points, rest.shape[0]), replace=False)]
+        found = _ransac_one(rest, sample, cfg, rng)
+        if found is None:
+            break
+        n, d = found
+        on = np.abs(p @ n + d) < cfg.inlier_m
+        out.append((n, d, float(on.mean())))
+        rest = rest[np.abs(rest @ n + d) >= cfg.inlier_m]
+    out.sort(key=lambda t: -t[2])
+    return out
+
+
+def fit_support_plane(points: np.ndarray, config: PlaneFitConfig | None = None) -> Plane:
+    """``points``: (H, W, 3) or (N, 3) camera-frame points, NaN invalid. The dominant plane."""
+    cfg = config or PlaneFitConfig()
+    p = np.asarray(points, dtype=np.float32).reshape(-1, 3)
+    p = p[np.isfinite(p[:, 2])]
+    if p.shape[0] < 50:
+        raise PerceptionError(f"only {p.shape[0]} valid depth points: too few to find the table plane")
+    planes = ransac_planes(p, cfg, 1)
+    if not planes:
+        raise PerceptionError("depth points are degenerate (all collinear); cannot find the table plane")
+    n, d, frac = planes[0]
     if frac < cfg.min_inlier_fraction:
         raise PerceptionError(
             f"no dominant support plane: best plane holds {frac:.0%} of the depth points "

@@ -49,6 +49,16 @@ from plantorv.perception.segmenters.geometric_chroma import chroma_distance as _
 from plantorv.perception.segmenters.geometric_chroma import chromaticity as _chromaticity
 from plantorv.perception.segmenters.geometric_instray import split_standing
 from plantorv.perception.segmenters.geometric_stacks import split_stacks
+from plantorv.perception.segmenters.geometric_texture import (
+    absorb_specks,
+    piece_stats,
+    reconcile,
+    segment_texture,
+    split_necks,
+    surface_segments,
+    texture_share,
+)
+from plantorv.perception.surfaces import baseline_px, concave_creases, flying, normals, smooth_points
 from plantorv.perception.segmenters.geometric_trays import absorb_rim_pieces, enclosed_regions
 
 log = get_logger("perception")
@@ -82,6 +92,19 @@ class GeometricConfig:
     standing_min_fill: float = 0.55
     tray_max_side_m: float = 0.22  # a rim piece may not grow a tray beyond this
     rim_margin_m: float = 0.015  # slack around a tray's footprint rectangle when collecting rim pieces
+    # Share of a piece's interior on colour edges above which it is printed or textured (uniform sim
+    # blocks and trays measure ≤ 0.065, real printed packaging 0.1–0.8): colour never cuts it off a neighbour.
+    textured: float = 0.10
+    # The area-weighted share over the pieces of a surface segment above which the segment is printed: a
+    # stack of uniform blocks measures what its blocks do, printed packaging is mostly textured pieces.
+    printed: float = 0.08
+    surface_baseline_m: float = 0.008  # normals from points this far apart on the surface
+    flying_angle_deg: float = 78.0  # a surface seen more edge-on than this is a smeared depth jump
+    crease_angle_deg: float = 40.0
+    steep_angle_deg: float = 65.0
+    min_object_area_m2: float = 4e-4  # an object shows at least 4 cm² of surface (a 3 cm block shows 9+)
+    neck_m: float = 0.012  # smeared depth joining two objects through a bridge narrower than this: cut
+    neck_part_frac: float = 1.5e-3  # each side of such a cut holds at least this share of the image  # normals turning towards each other by more: a concave crease
 
 
 class GeometricSegmenter:
@@ -120,10 +143,13 @@ class GeometricSegmenter:
         # Candidates: points above the table, and pixels without depth whose colour is not the table's
         # (dark surfaces without sensor return, flying-pixel gaps on thin rims).
         not_table = _chroma_distance(chroma, ref) > cfg.table_chroma
-        cand = (valid & (h > cfg.min_height_m)) | (~valid & not_table & _depth_field_of_view(valid))
+        over = ctx.table.over_table(ctx.points_camera) if ctx.table is not None else valid
+        cand = (valid & over & (h > cfg.min_height_m)) | (~valid & not_table & _depth_field_of_view(valid))
 
         depth_edges = _depth_edges(depth, cfg)
-        edges = depth_edges | _color_edges(chroma, cfg) | ~valid
+        color_edges = _color_edges(chroma, cfg)
+        surface, steep = _surface_edges(ctx, cand, cfg)
+        edges = depth_edges | color_edges | surface | ~valid
         core = (cand & ~edges).astype(np.uint8)
         n, labels, stats, _ = cv2.connectedComponentsWithStats(core, connectivity=4)
         min_area = max(4, int(cfg.min_area_frac * hh * ww))
@@ -138,7 +164,24 @@ class GeometricSegmenter:
         labels = _keep_dark_apart(labels, _assign_nearest(labels, cand & valid), dark)
         labels = _join_same_color(labels, _assign_nearest(labels, cand), chroma, cfg)
         labels = _label_orphans(labels, cand, valid & (h > cfg.min_height_m), fragment)
-        labels = _merge_continuous(labels, depth, chroma, cfg)
+        labels = _merge_continuous(labels, depth, chroma, cfg, depth_edges | surface)
+        # Geometry first: the surface segments decide which colour pieces are one object.
+        segments = surface_segments(cand & valid, cand & valid & ~(depth_edges | surface), fragment)
+        neck = baseline_px(ctx.frame.rig.color.fx, float(np.nanmedian(depth[cand])) if cand.any() else 1.0,
+                           cfg.neck_m / 2, lo=1, hi=40)
+        segments = split_necks(segments, neck, int(cfg.neck_part_frac * hh * ww))
+        band = max(2, round(min(hh, ww) / 240))
+        tex = texture_share(labels, color_edges, band)
+        stats = piece_stats(labels, tex <= cfg.textured, chroma, h)
+        # Printed: colour edges all over the segment, and most of them inside its pieces rather than on the
+        # lines between them (two small blocks, one in front of the other, have a long line and no print).
+        printed = (texture_share(segments, color_edges, band) > cfg.printed) & (
+            segment_texture(labels, segments, tex, stats.area) > 0.5 * cfg.printed)
+        labels = reconcile(labels, segments, stats, printed, depth,
+                           same_color=cfg.same_color_chroma, step_px=band)
+        import os
+        if os.environ.get("GEOONLY"):
+            labels = np.where(segments > 0, segments, np.where(labels > 0, labels + int(segments.max()), 0)).astype(np.int32)
 
         kinds: dict[int, str] = {}
         basis = plane_basis(plane).astype(np.float32)
@@ -148,6 +191,7 @@ class GeometricSegmenter:
         labels = absorb_rim_pieces(labels, h, chroma, cfg, kinds, ab)
         labels = split_standing(labels, h, cfg, kinds, ab, depth_edges)
         labels = split_stacks(labels, h, ctx.points_camera, plane, kinds, fragment)
+        labels = absorb_specks(labels, depth, ctx.frame.rig.color.fx, cfg.min_object_area_m2)
 
         segs: list[Segment] = []
         ids = np.unique(labels)
@@ -183,6 +227,20 @@ def _depth_edges(depth: np.ndarray, cfg: GeometricConfig) -> np.ndarray:
     thr = np.float32(cfg.depth_jump_m) + np.float32(cfg.depth_jump_rel) * z
     valid = z > 0
     return valid & (((zmax - z) > thr) | ((z - zmin) > thr))
+
+
+def _surface_edges(ctx: FrameContext, cand: np.ndarray, cfg: GeometricConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(flying pixels — a depth jump the sensor smeared over several pixels — and concave creases — one
+    object standing on another —, steep pixels: a surface seen more edge-on than ``steep_angle_deg``,
+    where a colour boundary is more likely an object's outline than print), from normals at a baseline of
+    ``surface_baseline_m``."""
+    z = ctx.depth_m[cand & np.isfinite(ctx.depth_m)]
+    zc = float(np.median(z)) if z.size else float("nan")
+    r = baseline_px(ctx.frame.rig.color.fx, zc, cfg.surface_baseline_m)
+    pts = smooth_points(ctx.points_camera, 3)
+    nrm = normals(pts, r)
+    edges = flying(pts, nrm, cfg.flying_angle_deg) | concave_creases(pts, nrm, r, cfg.crease_angle_deg)
+    return np.asarray(edges), flying(pts, nrm, cfg.steep_angle_deg)
 
 
 def _color_edges(feat: np.ndarray, cfg: GeometricConfig) -> np.ndarray:
@@ -251,8 +309,8 @@ def _grow_within(labels: np.ndarray, todo: np.ndarray, allowed: np.ndarray, max_
     return out
 
 
-def _merge_continuous(labels: np.ndarray, depth: np.ndarray, feat: np.ndarray, cfg: GeometricConfig
-                      ) -> np.ndarray:
+def _merge_continuous(labels: np.ndarray, depth: np.ndarray, feat: np.ndarray, cfg: GeometricConfig,
+                      discontinuous: np.ndarray | None = None) -> np.ndarray:
     """Undo cuts that were not object boundaries: two touching pieces of the same colour whose shared
     boundary is mostly depth-continuous are one object (a tray rim cut where its thin walls meet depth
     edges). Touching same-colour objects were never cut apart by anything but a depth jump, so this
@@ -260,6 +318,8 @@ def _merge_continuous(labels: np.ndarray, depth: np.ndarray, feat: np.ndarray, c
     z = np.where(np.isfinite(depth), depth, np.nan)
     keys: list[np.ndarray] = []
     cont: list[np.ndarray] = []
+    if discontinuous is not None:  # a jump smeared over a few pixels, a crease: not continuous either
+        z = np.where(cv2.dilate(discontinuous.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0, np.float32(1e3), z)
     for a, b, za, zb in ((labels[:, :-1], labels[:, 1:], z[:, :-1], z[:, 1:]),
                          (labels[:-1], labels[1:], z[:-1], z[1:])):
         sel = (a != b) & (a > 0) & (b > 0)

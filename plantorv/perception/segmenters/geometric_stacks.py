@@ -12,10 +12,12 @@ upward-facing points. Trays are left alone (their floor and rim are two levels b
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 from scipy import ndimage
 
 from plantorv.model.scene import Plane
+from plantorv.perception.plane import plane_basis
 
 UP_COS = 0.95  # |normal · plane normal| above which a point faces up (18°)
 MIN_LEVEL_M = 0.025  # a block is at least this tall: the lower level lies this far above the table
@@ -60,19 +62,35 @@ def _levels(hv: np.ndarray, min_px: int) -> list[float]:
     return levels
 
 
+def _beside(upper: np.ndarray, lower_face: np.ndarray, share: float = 0.5, margin_m: float = 0.012) -> bool:
+    """Does most of the lower top face (table-plane points) show outside the upper part's footprint (its
+    convex hull, less ``margin_m`` for depth smeared past the upper part's outline)? On a stack the lower
+    object's top shows beside the upper one; inside a cup or bowl the 'lower level' is its floor, seen
+    through the opening the rim encloses."""
+    if upper.shape[0] < 3 or lower_face.shape[0] == 0:
+        return True
+    hull = cv2.convexHull((upper * 1000.0).astype(np.float32))
+    step = max(1, lower_face.shape[0] // 400)
+    depth_in = [cv2.pointPolygonTest(hull, (float(x), float(y)), True) for x, y in lower_face[::step] * 1000.0]
+    return float(np.mean(np.asarray(depth_in) > 1000.0 * margin_m)) < share
+
+
 def split_stacks(labels: np.ndarray, h: np.ndarray, points: np.ndarray, plane: Plane, kinds: dict[int, str],
                  fragment: int) -> np.ndarray:
-    """Cut every non-tray label whose top faces show two levels a block apart into two labels."""
+    """Cut every non-tray label whose top faces show two levels a block apart into two labels; the lower
+    part is examined again (a stack of three)."""
     hh, ww = labels.shape
     min_px = max(8, int(LEVEL_FRAC * hh * ww))
     step = max(1, round(STEP_PX * ww / 1920))
     out = labels.copy()
     nxt = int(labels.max()) + 1
-    slices = ndimage.find_objects(labels)
-    for k, sl in enumerate(slices, start=1):
+    basis = plane_basis(plane)[:2].T.astype(np.float32)
+    queue = [(k, sl) for k, sl in enumerate(ndimage.find_objects(labels), start=1)]
+    while queue:
+        k, sl = queue.pop()
         if sl is None or kinds.get(k) == "tray":
             continue
-        m = labels[sl] == k
+        m = out[sl] == k
         hs = h[sl]
         ok = m & np.isfinite(hs)
         if int(ok.sum()) < 2 * fragment:
@@ -94,11 +112,16 @@ def split_stacks(labels: np.ndarray, h: np.ndarray, points: np.ndarray, plane: P
         upper = ok & (hs > cut)
         if int(lower.sum()) < fragment or int(upper.sum()) < fragment:
             continue
+        ab = points[sl] @ basis
+        lower_face = ok & up & (np.abs(hs - low) < 2 * BIN_M)
+        if not _beside(ab[upper], ab[lower_face]):
+            continue  # the lower level lies inside the upper part: a cup's or bowl's inside, not a stack
         # Pixels of the mask without depth go with the nearer part.
         seeds = np.where(lower, 1, np.where(upper, 2, 0)).astype(np.int32)
         _, idx = ndimage.distance_transform_edt(seeds == 0, return_indices=True)
         part = seeds[idx[0], idx[1]]
         region = out[sl]
         region[m & (part == 1)] = nxt
+        queue.append((nxt, sl))
         nxt += 1
     return out

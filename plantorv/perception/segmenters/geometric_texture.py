@@ -1,0 +1,296 @@
+"""Geometry first, colour as a weak cue: surfaces make the objects, uniform colours may split them.
+
+The ``geometric`` segmenter cuts twice. Its *colour pieces* are cut by depth jumps, surface edges and
+colour edges; its *surface segments* by depth jumps and surface edges (flying pixels, concave creases)
+alone. Print and texture cut a real object into many colour pieces, but its surface is one.
+
+The colour pieces are reconciled with the surface segments: all pieces of one surface segment become one
+object unless two or more of them are *uniform* — their interior (away from their own outline) nearly
+free of colour edges — in which case each uniform piece stays an object and the textured pieces join
+the uniform neighbour they share most outline with. Two uniformly coloured blocks stacked one on the
+other, or a block standing against a tray wall, stay apart where nothing but colour separates them; a
+printed box, a labelled can or a patterned cup stays whole.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from scipy import ndimage
+
+from plantorv.perception.segmenters.geometric_chroma import chroma_distance
+
+
+def texture_share(labels: np.ndarray, color_edges: np.ndarray, band_px: int) -> np.ndarray:
+    """Per label (index = label id): the share of its pixels farther than ``band_px`` from its outline
+    that lie on a colour edge (0 for labels with no such interior)."""
+    n = int(labels.max()) + 1
+    k = np.ones((2 * band_px + 1, 2 * band_px + 1), np.uint8)
+    lab = labels.astype(np.float32)  # exact below 2**24 labels
+    interior = (cv2.dilate(lab, k) == cv2.erode(lab, k)) & (labels > 0)
+    total = np.bincount(labels[interior], minlength=n).astype(np.float64)
+    edged = np.bincount(labels[interior & color_edges], minlength=n).astype(np.float64)
+    out = np.zeros(n, dtype=np.float64)
+    np.divide(edged, total, out=out, where=total > 0)
+    return out
+
+
+def segment_texture(pieces: np.ndarray, segments: np.ndarray, texture: np.ndarray, area: np.ndarray) -> np.ndarray:
+    """Per surface segment: the area-weighted texture share of the colour pieces lying mostly on it (the
+    lines between pieces are not counted: two uniform blocks stacked measure as uniform)."""
+    m = int(segments.max()) + 1
+    n = int(pieces.max()) + 1
+    sel = (pieces > 0) & (segments > 0)
+    overlap = np.zeros((n, m), dtype=np.int64)
+    np.add.at(overlap, (pieces[sel], segments[sel]), 1)
+    home = overlap.argmax(axis=1)
+    weight = np.where(overlap.max(axis=1) > 0, area, 0).astype(np.float64)
+    num = np.bincount(home, weights=weight * texture[:n], minlength=m)
+    den = np.bincount(home, weights=weight, minlength=m)
+    out = np.zeros(m)
+    np.divide(num, den, out=out, where=den > 0)
+    return out
+
+
+def surface_segments(cand: np.ndarray, core: np.ndarray, fragment: int) -> np.ndarray:
+    """Connected pieces of ``core`` (candidates minus surface discontinuities), fragments dropped, then
+    every candidate pixel joins the nearest piece of its own connected candidate region."""
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(core.astype(np.uint8), connectivity=4)
+    keep = np.zeros(n, dtype=bool)
+    keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= fragment
+    lab = np.where(keep[lab], lab, 0).astype(np.int32)
+    todo = cand & (lab == 0)
+    if not todo.any() or not (lab > 0).any():
+        return lab
+    _, pieces = cv2.connectedComponents(cand.astype(np.uint8), connectivity=8)
+    _, nearest = cv2.distanceTransformWithLabels((lab == 0).astype(np.uint8), cv2.DIST_L2, 3,
+                                                 labelType=cv2.DIST_LABEL_PIXEL)
+    seeds = lab > 0
+    lut_label = np.zeros(int(nearest.max()) + 1, dtype=np.int32)
+    lut_piece = np.zeros_like(lut_label)
+    lut_label[nearest[seeds]] = lab[seeds]
+    lut_piece[nearest[seeds]] = pieces[seeds]
+    idx = nearest[todo]
+    same = lut_piece[idx] == pieces[todo]
+    ys, xs = np.nonzero(todo)
+    lab[ys[same], xs[same]] = lut_label[idx[same]]
+    return lab
+
+
+def _contacts(labels: np.ndarray, other: np.ndarray) -> np.ndarray:
+    """(n_labels, n_other) counts of 4-neighbour pixel pairs between ``labels`` and ``other`` (both > 0)."""
+    n, m = int(labels.max()) + 1, int(other.max()) + 1
+    out = np.zeros((n, m), dtype=np.int64)
+    for a, b in ((labels[:, :-1], other[:, 1:]), (labels[:, 1:], other[:, :-1]),
+                 (labels[:-1], other[1:]), (labels[1:], other[:-1])):
+        sel = (a > 0) & (b > 0)
+        np.add.at(out, (a[sel], b[sel]), 1)
+    return out
+
+
+@dataclass(frozen=True, slots=True)
+class PieceStats:
+    """What :func:`reconcile` knows of every colour piece (index = piece label)."""
+
+    uniform: np.ndarray  # bool: interior nearly free of colour edges
+    area: np.ndarray  # pixels
+    color: np.ndarray  # (n, 3) median chromaticity features
+    low: np.ndarray  # 10th percentile of height above the table (NaN: too few points)
+    high: np.ndarray  # 90th percentile
+
+
+def piece_stats(pieces: np.ndarray, uniform: np.ndarray, feat: np.ndarray, h: np.ndarray) -> PieceStats:
+    n = int(pieces.max()) + 1
+    area = np.bincount(pieces.ravel(), minlength=n)
+    color = np.zeros((n, 3), np.float32)
+    low = np.full(n, np.nan)
+    high = np.full(n, np.nan)
+    for k, sl in enumerate(ndimage.find_objects(pieces), start=1):
+        if sl is None:
+            continue
+        m = pieces[sl] == k
+        color[k] = np.median(feat[sl][m], axis=0)
+        hv = h[sl][m]
+        hv = hv[np.isfinite(hv)]
+        if hv.size >= 10:
+            low[k], high[k] = np.quantile(hv, [0.1, 0.9])
+    return PieceStats(uniform=uniform, area=area, color=color, low=low, high=high)
+
+
+def _stacked(st: PieceStats, a: int, b: int, tol_m: float, thick_m: float) -> bool:
+    """One piece rests on the other: its low points are about at or above the other's top, and its own top
+    rises at least ``thick_m`` above it (an object, not a lid or a top face of another colour)."""
+    if not (np.isfinite(st.low[a]) and np.isfinite(st.low[b])):
+        return False  # a piece without depth (a shiny lid, dark plastic) is part of what it touches
+
+    def on(u: int, v: int) -> bool:
+        return bool(st.low[u] >= st.high[v] - tol_m and st.high[u] >= st.high[v] + thick_m)
+
+    return on(a, b) or on(b, a)
+
+
+def _boundary_step(pieces: np.ndarray, depth: np.ndarray, a: int, b: int, k: int) -> float:
+    """Median depth step across the outline pieces ``a`` and ``b`` share, measured ``k`` pixels to either
+    side of it (NaN when they share no outline with depth on both sides)."""
+    steps: list[np.ndarray] = []
+    hh, ww = pieces.shape
+    for axis in (0, 1):
+        lo_lab = pieces[:, :-1] if axis == 1 else pieces[:-1]
+        hi_lab = pieces[:, 1:] if axis == 1 else pieces[1:]
+        for first, second in ((a, b), (b, a)):
+            ys, xs = np.nonzero((lo_lab == first) & (hi_lab == second))
+            if ys.size == 0:
+                continue
+            if axis == 1:
+                y0, x0, y1, x1 = ys, np.clip(xs - k, 0, ww - 1), ys, np.clip(xs + 1 + k, 0, ww - 1)
+            else:
+                y0, x0, y1, x1 = np.clip(ys - k, 0, hh - 1), xs, np.clip(ys + 1 + k, 0, hh - 1), xs
+            steps.append(np.abs(depth[y0, x0] - depth[y1, x1]))
+    if not steps:
+        return float("nan")
+    v = np.concatenate(steps)
+    v = v[np.isfinite(v)]
+    return float(np.median(v)) if v.size else float("nan")
+
+
+def reconcile(pieces: np.ndarray, segments: np.ndarray, st: PieceStats, printed: np.ndarray, depth: np.ndarray,
+              *, same_color: float, min_share: float = 0.03, stack_tol_m: float = 0.012, thick_m: float = 0.02,
+              step_m: float = 0.01, step_px: int = 2) -> np.ndarray:
+    """Merge the colour ``pieces`` by the surface ``segments`` they lie on (see the module docstring).
+
+    ``printed[g]`` says whether segment g is textured as a whole (its colour pieces are print, not
+    objects): its pieces all merge. Otherwise, in one segment the *keepers* are uniform pieces holding at least ``min_share`` of it; keepers stay
+    apart only from keepers of another colour (``chroma_distance`` ≥ ``same_color``) stacked on or under
+    them, or a depth step of ``step_m`` away across the outline they share (one in front of the other, a
+    jump too small for the depth edges): a cap, lid or label beside the rest of a surface is part of it; every other piece joins the
+    keeper it shares most outline with. Pieces on no segment (no depth) go with the segment they touch
+    most, or stay as they are."""
+    n = int(pieces.max()) + 1
+    if n <= 1 or int(segments.max()) == 0:
+        return pieces
+    m = int(segments.max()) + 1
+    overlap = np.zeros((n, m), dtype=np.int64)
+    sel = (pieces > 0) & (segments > 0)
+    np.add.at(overlap, (pieces[sel], segments[sel]), 1)
+    touch = _contacts(pieces, segments)
+    home = np.where(overlap.max(axis=1) > 0, overlap.argmax(axis=1),
+                    np.where(touch.max(axis=1) > 0, touch.argmax(axis=1), 0))
+    home[0] = 0
+    present = st.area > 0
+    adjacency = _contacts(pieces, pieces)
+    adjacency = adjacency + adjacency.T
+    lut = np.arange(n, dtype=np.int32)
+    for g in np.unique(home[present & (home > 0)]):
+        members = np.flatnonzero(present & (home == g))
+        members = members[members > 0]
+        if members.size < 2:
+            continue
+        total = float(st.area[members].sum())
+        keep = members[st.uniform[members] & (st.area[members] >= min_share * total)]
+        if printed[g]:
+            keep = keep[:0]  # a printed or textured surface: colour never splits it
+        root = {int(k): int(k) for k in keep}
+
+        def find(x: int) -> int:
+            while root[x] != x:
+                x = root[x]
+            return x
+
+        for i, a in enumerate(keep):
+            for b in keep[i + 1:]:
+                apart = float(chroma_distance(st.color[a], st.color[b])) >= same_color and (
+                    _stacked(st, int(a), int(b), stack_tol_m, thick_m)
+                    or _boundary_step(pieces, depth, int(a), int(b), step_px) >= step_m)
+                if not apart:
+                    ra, rb = find(int(a)), find(int(b))
+                    if ra != rb:
+                        root[max(ra, rb)] = min(ra, rb)
+        groups = sorted({find(int(k)) for k in keep})
+        if len(groups) <= 1:
+            lut[members] = groups[0] if groups else members[int(np.argmax(st.area[members]))]
+            continue
+        for k in keep:
+            lut[k] = find(int(k))
+        for k in members:
+            if int(k) in root:
+                continue
+            shared = adjacency[k, keep]
+            lut[k] = find(int(keep[int(np.argmax(shared))])) if shared.max() > 0 else groups[0]
+    return lut[pieces]
+
+
+def split_necks(segments: np.ndarray, radius_px: int, min_part: int) -> np.ndarray:
+    """Cut surface segments at narrow necks: where smeared depth joins two objects through a bridge
+    narrower than ``2 × radius_px``, eroding the segment leaves two or more parts of at least
+    ``min_part`` pixels; each becomes a segment and the rest of the pixels join the nearest part
+    (a handle or a bottle's neck, which erodes away entirely, stays with its body)."""
+    if radius_px < 1:
+        return segments
+    disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius_px + 1, 2 * radius_px + 1))
+    out = segments.copy()
+    nxt = int(segments.max()) + 1
+    for k, sl in enumerate(ndimage.find_objects(segments), start=1):
+        if sl is None:
+            continue
+        pad = radius_px + 1
+        y0, x0 = max(0, sl[0].start - pad), max(0, sl[1].start - pad)
+        y1, x1 = min(segments.shape[0], sl[0].stop + pad), min(segments.shape[1], sl[1].stop + pad)
+        m = (segments[y0:y1, x0:x1] == k).astype(np.uint8)
+        if int(m.sum()) < 2 * min_part:
+            continue
+        n, parts, stats, _ = cv2.connectedComponentsWithStats(cv2.erode(m, disk), connectivity=8)
+        big = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] >= min_part]
+        if len(big) < 2:
+            continue
+        seeds = np.zeros_like(parts)
+        for j, i in enumerate(big, start=1):
+            seeds[parts == i] = j
+        _, idx = ndimage.distance_transform_edt(seeds == 0, return_indices=True)
+        nearest = seeds[idx[0], idx[1]]
+        win = out[y0:y1, x0:x1]
+        for j in range(2, len(big) + 1):
+            win[(m > 0) & (nearest == j)] = nxt
+            nxt += 1
+    return out
+
+
+def absorb_specks(labels: np.ndarray, depth: np.ndarray, fx: float, min_area_m2: float) -> np.ndarray:
+    """Labels whose visible surface (pixels × (z/fx)² at their median depth) is smaller than
+    ``min_area_m2`` are not objects of their own: they join the label they touch most (within the band of
+    flying pixels between touching objects, a 320th of the image width), or vanish (a speck of smeared
+    depth on the table, a sliver left at an object's edge)."""
+    n = int(labels.max()) + 1
+    if n <= 1:
+        return labels
+    lut = np.arange(n, dtype=np.int32)
+    slices = ndimage.find_objects(labels)
+    small: list[int] = []
+    for k, sl in enumerate(slices, start=1):
+        if sl is None:
+            continue
+        m = labels[sl] == k
+        z = depth[sl][m]
+        z = z[np.isfinite(z)]
+        zc = float(np.median(z)) if z.size else float(np.nanmedian(depth)) if np.isfinite(depth).any() else 1.0
+        if float(m.sum()) * (zc / fx) ** 2 < min_area_m2:
+            small.append(k)
+    if not small:
+        return labels
+    is_small = np.zeros(n, dtype=bool)
+    is_small[small] = True
+    reach = max(2, round(labels.shape[1] / 320))
+    disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * reach + 1, 2 * reach + 1))
+    hh, ww = labels.shape
+    for k in small:
+        sl = slices[k - 1]
+        assert sl is not None
+        y0, y1 = max(0, sl[0].start - reach), min(hh, sl[0].stop + reach)
+        x0, x1 = max(0, sl[1].start - reach), min(ww, sl[1].stop + reach)
+        win = labels[y0:y1, x0:x1]
+        ring = (cv2.dilate((win == k).astype(np.uint8), disk) > 0) & (win != k) & (win > 0)
+        near = win[ring]
+        near = near[~is_small[near]]
+        lut[k] = int(np.bincount(near).argmax()) if near.size else 0
+    return lut[labels]

@@ -1,0 +1,217 @@
+"""The table and what stands on it: support plane, sensor noise, the table's extent, the prism above it.
+
+1. **Plane hypotheses.** RANSAC (:mod:`plantorv.perception.plane`) finds up to ``max_planes`` planes one
+   after another, each on the points the previous ones left. The support plane is the one that
+   * with ``T_base_camera``: is horizontal in the robot base frame (within ``horizontal_tol_deg``);
+   * without it: faces the camera (a table seen from above, not a wall seen edge-on);
+   and has the most inliers inside the working range ``range_m`` (the floor behind the table lies
+   beyond it, or is a smaller plane there).
+2. **Noise.** The table's residuals give the sensor's depth noise, modelled as σ(z) = ``sigma_1m`` · z²
+   (time-of-flight and stereo both grow about so); depth edges and height bands scale with it.
+3. **Extent.** Inliers are projected into the plane, rasterised at ``cell_m``, closed over gaps up to
+   ``close_m`` (what objects hide), and the biggest piece's convex hull is the table. Clutter that cuts
+   the table into pieces is bridged by the closing; a coplanar patch far away (another table, a shelf)
+   stays a separate piece and is ignored.
+4. **Prism.** A point can belong to an object only if it lies above the table (``heights``) and its
+   projection falls inside the hull shrunk by ``margin_m``: floor, chairs, shelves and a wall behind the
+   table's edge are outside.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from plantorv.errors import PerceptionError
+from plantorv.logs import get_logger
+from plantorv.model.scene import Plane
+from plantorv.model.transform import Transform
+from plantorv.perception.plane import PlaneFitConfig, plane_basis, ransac_planes
+from plantorv.perception.surfaces import normals, smooth_points
+
+log = get_logger("perception")
+
+
+@dataclass(frozen=True, slots=True)
+class TableConfig:
+    max_planes: int = 3
+    min_plane_fraction: float = 0.08  # of the in-range points, for a plane to be a table candidate
+    range_m: tuple[float, float] = (0.15, 2.6)  # working range of camera depths
+    horizontal_tol_deg: float = 15.0  # with T_base_camera: the table's normal vs the base z axis
+    facing_min_cos: float = 0.2  # without: |normal · direction to the plane's points| (no edge-on walls)
+    min_sigma_1m_m: float = 0.0008  # noise floor (quantisation, a flat table's own unevenness)
+    max_sigma_1m_m: float = 0.012
+    cell_m: float = 0.01
+    close_m: float = 0.08
+    margin_m: float = 0.012
+    max_extent_m: float = 6.0  # the raster covers at most this square around the table's centre
+    plane: PlaneFitConfig = field(default_factory=PlaneFitConfig)
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class TableModel:
+    """The support plane with its noise and extent. ``basis`` rows: e1, e2 (in the plane), n (up)."""
+
+    plane: Plane
+    sigma_1m_m: float
+    basis: np.ndarray  # (3, 3)
+    origin_ab: tuple[float, float]  # plane coordinates of raster cell (0, 0)
+    cell_m: float
+    edge_dist: np.ndarray  # (rows, cols) float32: metres from each cell to the hull's edge (0 outside)
+    margin_m: float
+    hull_ab: np.ndarray  # (K, 2) convex hull in plane coordinates
+    inlier_fraction: float
+
+    def sigma(self, z: np.ndarray) -> np.ndarray:
+        """Depth noise (m) at camera depth ``z`` (m)."""
+        return np.float32(self.sigma_1m_m) * np.square(np.asarray(z, dtype=np.float32))
+
+    def plane_coords(self, points: np.ndarray) -> np.ndarray:
+        """(..., 2) coordinates of camera points in the table plane."""
+        return np.asarray(points @ self.basis[:2].T.astype(np.float32))
+
+    def over_table(self, points: np.ndarray) -> np.ndarray:
+        """(...) bool: the point's projection lies on the table, at least the margin plus three noise σ
+        of its depth inside the hull's edge (a wall rising at the edge scatters about it); NaN → False."""
+        ab = self.plane_coords(points)
+        finite = np.isfinite(ab).all(axis=-1)
+        ij = np.floor((np.nan_to_num(ab) - np.asarray(self.origin_ab, np.float32)) / np.float32(self.cell_m))
+        col, row = ij[..., 0].astype(np.int64), ij[..., 1].astype(np.int64)
+        rows, cols = self.edge_dist.shape
+        ok = finite & (row >= 0) & (row < rows) & (col >= 0) & (col < cols)
+        dist = np.zeros(ok.shape, dtype=np.float32)
+        dist[ok] = self.edge_dist[row[ok], col[ok]]
+        need = np.float32(self.margin_m) + 3.0 * self.sigma(np.nan_to_num(points[..., 2]))
+        return np.asarray(ok & (dist > need))
+
+
+def _candidates(points: np.ndarray, cfg: TableConfig) -> tuple[np.ndarray, list[tuple[np.ndarray, float, float]]]:
+    p = np.asarray(points, dtype=np.float32).reshape(-1, 3)
+    p = p[np.isfinite(p[:, 2])]
+    if p.shape[0] < 50:
+        raise PerceptionError(f"only {p.shape[0]} valid depth points: too few to find the table plane")
+    lo, hi = cfg.range_m
+    in_range = p[(p[:, 2] >= lo) & (p[:, 2] <= hi)]
+    if in_range.shape[0] < 50:
+        raise PerceptionError(
+            f"no depth inside the working range {lo:.2f}-{hi:.2f} m ({p.shape[0]} points, median "
+            f"{float(np.median(p[:, 2])):.2f} m); is the table in view and the depth in the rig's units?"
+        )
+    return in_range, ransac_planes(in_range, cfg.plane, cfg.max_planes)
+
+
+def _acceptable(n: np.ndarray, d: float, pts: np.ndarray, t_base_camera: Transform | None, cfg: TableConfig) -> str:
+    """'' when the plane may be a table, else why not."""
+    if t_base_camera is not None:
+        up = np.asarray(t_base_camera.rotation, dtype=float)[2]  # base z axis in camera coordinates
+        tilt = math.degrees(math.acos(min(1.0, abs(float(up @ n)))))
+        if tilt > cfg.horizontal_tol_deg:
+            return f"tilted {tilt:.0f} deg from the robot base's horizontal"
+        return ""
+    inl = pts[np.abs(pts @ n + d) < cfg.plane.inlier_m]
+    c = inl.mean(axis=0)
+    facing = abs(float(n @ c)) / max(float(np.linalg.norm(c)), 1e-9)
+    if facing < cfg.facing_min_cos:
+        return f"seen edge-on (|cos| {facing:.2f} < {cfg.facing_min_cos})"
+    return ""
+
+
+def _noise(h: np.ndarray, z: np.ndarray, cfg: TableConfig) -> float:
+    """σ(1 m) of σ(z) = σ1·z² from the residuals of the table's points (robust, per depth band)."""
+    est: list[tuple[float, int]] = []
+    edges = np.quantile(z, np.linspace(0, 1, 7)) if z.size >= 600 else np.array([z.min(), z.max()])
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        sel = (z >= a) & (z <= b)
+        if sel.sum() < 50:
+            continue
+        r = h[sel]
+        mad = 1.4826 * float(np.median(np.abs(r - np.median(r))))
+        zc = float(np.median(z[sel]))
+        est.append((mad / (zc * zc), int(sel.sum())))
+    if not est:
+        return cfg.min_sigma_1m_m
+    vals = np.array([e[0] for e in est])
+    s = float(np.median(vals))
+    return float(np.clip(s, cfg.min_sigma_1m_m, cfg.max_sigma_1m_m))
+
+
+def _extent(ab: np.ndarray, cfg: TableConfig) -> tuple[tuple[float, float], np.ndarray, np.ndarray]:
+    centre = np.median(ab, axis=0)
+    half = cfg.max_extent_m / 2
+    ab = ab[(np.abs(ab - centre) < half).all(axis=1)]
+    lo = ab.min(axis=0) - cfg.close_m
+    size = np.ceil((ab.max(axis=0) + cfg.close_m - lo) / cfg.cell_m).astype(int) + 1
+    ij = np.floor((ab - lo) / cfg.cell_m).astype(int)
+    occ = np.zeros((int(size[1]), int(size[0])), np.uint8)
+    np.add.at(occ, (ij[:, 1], ij[:, 0]), 1)
+    occ = (occ > 0).astype(np.uint8)
+    k = max(3, int(round(cfg.close_m / cfg.cell_m)) | 1)
+    closed = cv2.morphologyEx(occ, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(closed, connectivity=8)
+    if n <= 1:
+        raise PerceptionError("the table plane has no extent (its inliers are scattered); is the table in view?")
+    # The biggest piece by the inliers it holds (not by closed area, which favours a sparse far region).
+    counts = np.bincount(lab[occ > 0], minlength=n)
+    best = int(np.argmax(counts[1:])) + 1
+    ys, xs = np.nonzero(lab == best)
+    hull_cells = cv2.convexHull(np.stack([xs, ys], axis=1).astype(np.int32))
+    region = np.zeros_like(occ)
+    cv2.fillConvexPoly(region, hull_cells, 1)
+    dist = cv2.distanceTransform(region, cv2.DIST_L2, 5).astype(np.float32) * np.float32(cfg.cell_m)
+    hull_ab = (hull_cells.reshape(-1, 2).astype(np.float64) + 0.5) * cfg.cell_m + lo
+    return (float(lo[0]), float(lo[1])), dist, hull_ab
+
+
+def _table_points(points: np.ndarray, n: np.ndarray, d: float, sigma_1m: float) -> np.ndarray:
+    """The points on the table plane (within three noise σ) whose own surface is level with it: where a
+    wall or a box face crosses the plane its band of 'inliers' would stretch the extent."""
+    p = np.asarray(points, dtype=np.float32)
+    h = p @ n.astype(np.float32) + np.float32(d)
+    z = np.nan_to_num(p[..., 2])
+    on = np.abs(np.nan_to_num(h, nan=1.0)) < np.maximum(3.0 * sigma_1m * z * z, 0.003)
+    if p.ndim == 3:
+        r = max(2, round(min(p.shape[:2]) / 120))
+        nrm = normals(smooth_points(p, 3), r)
+        with np.errstate(invalid="ignore"):
+            on &= (nrm @ n.astype(np.float32)) > np.float32(math.cos(math.radians(25.0)))
+    pts = p[on]
+    if pts.shape[0] < 50:
+        raise PerceptionError("the table plane has too few points on it; is the table in view?")
+    return pts
+
+
+def fit_table(points: np.ndarray, t_base_camera: Transform | None = None, config: TableConfig | None = None
+              ) -> TableModel:
+    """The table under the objects in (H, W, 3) camera points (NaN invalid); a clear error when none."""
+    cfg = config or TableConfig()
+    pts, planes = _candidates(points, cfg)
+    reasons: list[str] = []
+    best: tuple[np.ndarray, float, float] | None = None
+    for n, d, share in planes:
+        if share < cfg.min_plane_fraction:
+            reasons.append(f"a plane with {share:.0%} of the points is too small")
+            continue
+        why = _acceptable(n, d, pts, t_base_camera, cfg)
+        if why:
+            reasons.append(f"a plane with {share:.0%} of the points is {why}")
+            continue
+        if best is None or share > best[2]:
+            best = (n, d, share)
+    if best is None:
+        detail = "; ".join(reasons) if reasons else "no plane found"
+        raise PerceptionError(f"no table plane in view ({detail}); point the camera at the table")
+    n, d, frac = best
+    plane = Plane(normal=(float(n[0]), float(n[1]), float(n[2])), d=float(d))
+    basis = plane_basis(plane)
+    h = pts @ n.astype(np.float32) + np.float32(d)
+    band = np.abs(h) < cfg.plane.inlier_m
+    sigma = _noise(h[band], pts[band, 2], cfg)
+    ab = _table_points(points, n, d, sigma) @ basis[:2].T
+    origin, dist, hull = _extent(ab, cfg)
+    log.info("table: n=%s d=%.3f, %.0f%% of in-range points, sigma(1 m)=%.1f mm, hull %d vertices",
+             np.round(n, 3), d, 100 * frac, 1000 * sigma, hull.shape[0])
+    return TableModel(plane=plane, sigma_1m_m=sigma, basis=basis.astype(np.float32), origin_ab=origin,
+                      cell_m=cfg.cell_m, edge_dist=dist, margin_m=cfg.margin_m, hull_ab=hull, inlier_fraction=float(frac))

@@ -45,6 +45,7 @@ from plantorv.perception.base import BackendOptions, FrameContext, Segment
 from plantorv.perception.filters import FilterConfig
 from plantorv.perception.hollow import HollowConfig, is_hollow, measure_window, window
 from plantorv.perception.plane import fit_support_plane, heights, plane_basis
+from plantorv.perception.refine import refine_masks
 from plantorv.perception.segmenters.geometric_chroma import chroma_distance as _chroma_distance
 from plantorv.perception.segmenters.geometric_chroma import chromaticity as _chromaticity
 from plantorv.perception.segmenters.geometric_instray import split_standing
@@ -193,13 +194,13 @@ class GeometricSegmenter:
         labels = split_stacks(labels, h, ctx.points_camera, plane, kinds, fragment)
         labels = absorb_specks(labels, depth, ctx.frame.rig.color.fx, cfg.min_object_area_m2)
 
-        segs: list[Segment] = []
-        ids = np.unique(labels)
-        for k in ids[ids > 0]:
-            m = labels == k
-            if int(m.sum()) < min_area:
-                continue
-            segs.append(Segment(mask=m, score=1.0, kind_hint=kinds.get(int(k))))
+        ids = [int(k) for k in np.unique(labels) if k > 0 and int((labels == k).sum()) >= min_area]
+        masks = [labels == k for k in ids]
+        sigma = ctx.table.sigma(np.nan_to_num(depth)) if ctx.table is not None else np.float32(0.002)
+        on_table = valid & (np.abs(h) < np.maximum(3.0 * sigma, 0.003))
+        masks = refine_masks(masks, ctx.rgb, on_table)
+        segs = [Segment(mask=m, score=1.0, kind_hint=kinds.get(k)) for k, m in zip(ids, masks, strict=True)
+                if int(m.sum()) >= min_area]
         log.info("geometric: %d segments (%d trays)", len(segs), sum(s.kind_hint == "tray" for s in segs))
         return segs
 

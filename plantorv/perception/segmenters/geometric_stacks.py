@@ -25,6 +25,8 @@ MIN_GAP_M = 0.025  # and the upper this far above the lower
 BIN_M = 0.005
 STEP_PX = 3  # half-width of the central differences for normals (1080p; scaled with the image)
 LEVEL_FRAC = 4e-5  # a level needs this fraction of the image in upward-facing points
+FACE_SHARE = 0.005  # the lower top face shows at least this share of the upper part's pixels ...
+FACE_MIN_SIDE_M = 0.02  # ... and is this wide across
 
 
 def up_facing(points: np.ndarray, plane: Plane, k: int) -> np.ndarray:
@@ -60,6 +62,28 @@ def _levels(hv: np.ndarray, min_px: int) -> list[float]:
         else:
             i += 1
     return levels
+
+
+def _faces(levels: list[float]) -> list[float]:
+    """Levels closer than a block's height are one top face (real depth spreads a face over several
+    histogram peaks): each run of them counts once, at its highest."""
+    out: list[float] = []
+    for lv in sorted(levels):
+        if out and lv - out[-1] < MIN_GAP_M:
+            out[-1] = lv
+        else:
+            out.append(lv)
+    return out
+
+
+def _face_shows(face: np.ndarray, upper_px: int) -> bool:
+    """Is the lower object's top face (table-plane points) a face at all: at least ``FACE_SHARE`` of the
+    upper part's pixels, and at least ``FACE_MIN_SIDE_M`` across (the strip of a block's top beside a
+    smaller block on it wraps round that block)?"""
+    if face.shape[0] < max(8, FACE_SHARE * upper_px):
+        return False
+    (_, _), (w, hgt), _ = cv2.minAreaRect(face.astype(np.float32))
+    return min(w, hgt) >= FACE_MIN_SIDE_M
 
 
 def _beside(upper: np.ndarray, lower_face: np.ndarray, share: float = 0.5, margin_m: float = 0.012) -> bool:
@@ -101,7 +125,7 @@ def split_stacks(labels: np.ndarray, h: np.ndarray, points: np.ndarray, plane: P
         up = up_facing(points[y0:y1, x0:x1], plane, step)
         up = up[sl[0].start - y0: up.shape[0] - (y1 - sl[0].stop), sl[1].start - x0: up.shape[1] - (x1 - sl[1].stop)]
         upv = hs[ok & up]
-        levels = [lv for lv in _levels(upv, min_px) if lv >= MIN_LEVEL_M]
+        levels = _faces([lv for lv in _levels(upv, min_px) if lv >= MIN_LEVEL_M])
         if len(levels) < 2:
             continue
         low, high = levels[-2], levels[-1]
@@ -114,6 +138,8 @@ def split_stacks(labels: np.ndarray, h: np.ndarray, points: np.ndarray, plane: P
             continue
         ab = points[sl] @ basis
         lower_face = ok & up & (np.abs(hs - low) < 2 * BIN_M)
+        if not _face_shows(ab[lower_face], int(upper.sum())):
+            continue  # a ledge (a bottle's shoulder, the step of a drill), not the top of another object
         if not _beside(ab[upper], ab[lower_face]):
             continue  # the lower level lies inside the upper part: a cup's or bowl's inside, not a stack
         # Pixels of the mask without depth go with the nearer part.

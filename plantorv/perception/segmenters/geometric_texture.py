@@ -20,7 +20,7 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
-from plantorv.perception.segmenters.geometric_chroma import chroma_distance
+from plantorv.perception.segmenters.geometric_chroma import piece_distance
 
 
 def texture_share(labels: np.ndarray, color_edges: np.ndarray, band_px: int) -> np.ndarray:
@@ -162,8 +162,8 @@ def reconcile(pieces: np.ndarray, segments: np.ndarray, st: PieceStats, printed:
 
     ``printed[g]`` says whether segment g is textured as a whole (its colour pieces are print, not
     objects): its pieces all merge. Otherwise, in one segment the *keepers* are uniform pieces holding at least ``min_share`` of it; keepers stay
-    apart only from keepers of another colour (``chroma_distance`` ≥ ``same_color``) stacked on or under
-    them, or a depth step of ``step_m`` away across the outline they share (one in front of the other, a
+    apart only from keepers of another colour (``piece_distance`` ≥ ``same_color``) stacked on or under
+    them (in :func:`piece_distance`, which discounts the chromaticity of dark pieces), or a depth step of ``step_m`` away across the outline they share (one in front of the other, a
     jump too small for the depth edges): a cap, lid or label beside the rest of a surface is part of it; every other piece joins the
     keeper it shares most outline with. Pieces on no segment (no depth) go with the segment they touch
     most, or stay as they are."""
@@ -200,7 +200,7 @@ def reconcile(pieces: np.ndarray, segments: np.ndarray, st: PieceStats, printed:
 
         for i, a in enumerate(keep):
             for b in keep[i + 1:]:
-                apart = float(chroma_distance(st.color[a], st.color[b])) >= same_color and (
+                apart = piece_distance(st.color[a], st.color[b]) >= same_color and (
                     _stacked(st, int(a), int(b), stack_tol_m, thick_m)
                     or _boundary_step(pieces, depth, int(a), int(b), step_px) >= step_m)
                 if not apart:

@@ -26,9 +26,9 @@ def chroma_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def piece_distance(a: np.ndarray, b: np.ndarray, lit: float = 0.15) -> float:
     """Colour distance between two pieces' median features, for deciding whether they are two objects:
     the chromaticity of dark pieces is mostly sensor noise, so it counts only in proportion to the
-    darker piece's light (below ``lit``), and a brightness ratio beyond what shading makes (×2.5) counts
+    darker piece's light (below ``lit``), and a brightness ratio beyond what shading makes (×4) counts
     instead (a black block on a brown one)."""
     weight = float(np.clip(min(a[2], b[2]) / lit, 0.0, 1.0))
     dc = float(np.hypot(a[0] - b[0], a[1] - b[1]))
     di = abs(float(np.log(a[2]) - np.log(b[2])))
-    return weight * dc + 0.2 * max(di - float(np.log(2.5)), 0.0)
+    return weight * dc + 0.2 * max(di - float(np.log(4.0)), 0.0)

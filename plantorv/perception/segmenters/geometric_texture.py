@@ -85,7 +85,7 @@ def _contacts(labels: np.ndarray, other: np.ndarray) -> np.ndarray:
     out = np.zeros((n, m), dtype=np.int64)
     for a, b in ((labels[:, :-1], other[:, 1:]), (labels[:, 1:], other[:, :-1]),
                  (labels[:-1], other[1:]), (labels[1:], other[:-1])):
-        sel = (a > 0) & (b > 0)
+        sel = (a > 0) & (b > 0) & (a != b) if labels is other else (a > 0) & (b > 0)
         np.add.at(out, (a[sel], b[sel]), 1)
     return out
 
@@ -155,18 +155,83 @@ def _boundary_step(pieces: np.ndarray, depth: np.ndarray, a: int, b: int, k: int
     return float(np.median(v)) if v.size else float("nan")
 
 
+def _min_cut(cap: np.ndarray, src: int, dst: int) -> tuple[float, np.ndarray]:
+    """Max flow = min cut between two nodes of a small undirected graph (Edmonds–Karp on the dense
+    capacity matrix); returns the cut's value and the nodes on the source side."""
+    n = cap.shape[0]
+    res = cap.astype(np.float64).copy()
+    flow = 0.0
+    while True:
+        parent = np.full(n, -1)
+        parent[src] = src
+        queue = [src]
+        while queue and parent[dst] < 0:
+            u = queue.pop(0)
+            for v in np.flatnonzero((res[u] > 0) & (parent < 0)):
+                parent[v] = u
+                queue.append(int(v))
+        if parent[dst] < 0:
+            return flow, parent >= 0
+        path = [dst]
+        while path[-1] != src:
+            path.append(int(parent[path[-1]]))
+        bottleneck = min(res[parent[v], v] for v in path[:-1])
+        for v in path[:-1]:
+            res[parent[v], v] -= bottleneck
+            res[v, parent[v]] += bottleneck
+        flow += bottleneck
+
+
+def _perimeters(labels: np.ndarray) -> np.ndarray:
+    """4-neighbour pixel pairs on each label's outline (to other labels, background or the image edge)."""
+    n = int(labels.max()) + 1
+    p = np.zeros(n, dtype=np.int64)
+    pad = np.pad(labels, 1)
+    for a, b in ((pad[:, :-1], pad[:, 1:]), (pad[:-1], pad[1:])):
+        sel = a != b
+        p += np.bincount(a[sel], minlength=n)[:n] + np.bincount(b[sel], minlength=n)[:n]
+    return p
+
+
+def _bridged(members: np.ndarray, keep: np.ndarray, adjacency: np.ndarray, perimeter: np.ndarray,
+             st: PieceStats, same_color: float, ratio: float) -> list[np.ndarray]:
+    """Split ``members`` (pieces of one surface segment) where two uniform pieces of different colour are
+    joined only through a bottleneck: the minimum cut between them in the graph of touching pieces
+    (capacities: the length of outline they share) is under ``ratio`` of the smaller one's outline —
+    two objects the smeared depth made one surface. Recursive; the parts are returned."""
+    local = {int(k): i for i, k in enumerate(members)}
+    cap = adjacency[np.ix_(members, members)].astype(np.float64)
+    np.fill_diagonal(cap, 0.0)
+    pairs = [(int(a), int(b)) for i, a in enumerate(keep) for b in keep[i + 1:]
+             if piece_distance(st.color[a], st.color[b]) >= same_color]
+    pairs.sort(key=lambda ab: -float(st.area[ab[0]]) * float(st.area[ab[1]]))
+    for a, b in pairs:
+        value, side = _min_cut(cap, local[a], local[b])
+        # No path at all says nothing (the pieces are apart in the image, the surface joins them).
+        if 0 < value < ratio * min(perimeter[a], perimeter[b]):
+            parts: list[np.ndarray] = []
+            for part in (members[side], members[~side]):
+                parts.extend(_bridged(part, keep[np.isin(keep, part)], adjacency, perimeter, st, same_color, ratio))
+            return parts
+    return [members]
+
+
 def reconcile(pieces: np.ndarray, segments: np.ndarray, st: PieceStats, printed: np.ndarray, depth: np.ndarray,
               *, same_color: float, min_share: float = 0.03, stack_tol_m: float = 0.012, thick_m: float = 0.02,
-              step_m: float = 0.01, step_px: int = 2) -> np.ndarray:
+              step_m: float = 0.01, step_px: int = 2, bridge_ratio: float = 0.2) -> np.ndarray:
     """Merge the colour ``pieces`` by the surface ``segments`` they lie on (see the module docstring).
 
-    ``printed[g]`` says whether segment g is textured as a whole (its colour pieces are print, not
-    objects): its pieces all merge. Otherwise, in one segment the *keepers* are uniform pieces holding at least ``min_share`` of it; keepers stay
-    apart only from keepers of another colour (``piece_distance`` ≥ ``same_color``) stacked on or under
-    them (in :func:`piece_distance`, which discounts the chromaticity of dark pieces), or a depth step of ``step_m`` away across the outline they share (one in front of the other, a
-    jump too small for the depth edges): a cap, lid or label beside the rest of a surface is part of it; every other piece joins the
-    keeper it shares most outline with. Pieces on no segment (no depth) go with the segment they touch
-    most, or stay as they are."""
+    In one segment the *keepers* are uniform pieces holding at least ``min_share`` of it.
+
+    1. A segment is first cut where two keepers of different colour are joined only through a
+       bottleneck (:func:`_bridged`): two objects the smeared depth bridged, possibly through a third.
+    2. In each part, unless the segment is ``printed`` (textured as a whole: its colour pieces are
+       print), keepers stay apart from keepers of another colour (:func:`piece_distance`, which
+       discounts the chromaticity of dark pieces) stacked on or under them, or a depth step of
+       ``step_m`` away across the outline they share (one in front of the other, a jump too small for
+       the depth edges). A cap, lid or label beside the rest of a surface is part of it.
+    3. Every other piece joins the keeper it shares most outline with; a part without keepers is one
+       object. Pieces on no segment (no depth) go with the segment they touch most."""
     n = int(pieces.max()) + 1
     if n <= 1 or int(segments.max()) == 0:
         return pieces
@@ -180,7 +245,7 @@ def reconcile(pieces: np.ndarray, segments: np.ndarray, st: PieceStats, printed:
     home[0] = 0
     present = st.area > 0
     adjacency = _contacts(pieces, pieces)
-    adjacency = adjacency + adjacency.T
+    perimeter = _perimeters(pieces)
     lut = np.arange(n, dtype=np.int32)
     for g in np.unique(home[present & (home > 0)]):
         members = np.flatnonzero(present & (home == g))
@@ -189,36 +254,69 @@ def reconcile(pieces: np.ndarray, segments: np.ndarray, st: PieceStats, printed:
             continue
         total = float(st.area[members].sum())
         keep = members[st.uniform[members] & (st.area[members] >= min_share * total)]
-        if printed[g]:
-            keep = keep[:0]  # a printed or textured surface: colour never splits it
-        root = {int(k): int(k) for k in keep}
-
-        def find(x: int) -> int:
-            while root[x] != x:
-                x = root[x]
-            return x
-
-        for i, a in enumerate(keep):
-            for b in keep[i + 1:]:
-                apart = piece_distance(st.color[a], st.color[b]) >= same_color and (
-                    _stacked(st, int(a), int(b), stack_tol_m, thick_m)
-                    or _boundary_step(pieces, depth, int(a), int(b), step_px) >= step_m)
-                if not apart:
-                    ra, rb = find(int(a)), find(int(b))
-                    if ra != rb:
-                        root[max(ra, rb)] = min(ra, rb)
-        groups = sorted({find(int(k)) for k in keep})
-        if len(groups) <= 1:
-            lut[members] = groups[0] if groups else members[int(np.argmax(st.area[members]))]
-            continue
-        for k in keep:
-            lut[k] = find(int(k))
-        for k in members:
-            if int(k) in root:
-                continue
-            shared = adjacency[k, keep]
-            lut[k] = find(int(keep[int(np.argmax(shared))])) if shared.max() > 0 else groups[0]
+        for part in _bridged(members, keep, adjacency, perimeter, st, same_color, bridge_ratio):
+            _group(part, keep[np.isin(keep, part)], bool(printed[g]), lut, pieces, depth, st, adjacency, perimeter,
+                   same_color, stack_tol_m, thick_m, step_m, step_px, bridge_ratio)
     return lut[pieces]
+
+
+def _group(members: np.ndarray, keep: np.ndarray, printed: bool, lut: np.ndarray, pieces: np.ndarray, depth: np.ndarray,
+           st: PieceStats, adjacency: np.ndarray, perimeter: np.ndarray, same_color: float, stack_tol_m: float,
+           thick_m: float, step_m: float, step_px: int, attach_ratio: float) -> None:
+    """Steps 2 and 3 of :func:`reconcile` for one part of a segment: write each piece's object into ``lut``."""
+    root = {int(k): int(k) for k in keep}
+
+    def find(x: int) -> int:
+        while root[x] != x:
+            x = root[x]
+        return x
+
+    for i, a in enumerate(keep):
+        for b in keep[i + 1:]:
+            step = _boundary_step(pieces, depth, int(a), int(b), step_px) if not printed else 0.0
+            apart = not printed and piece_distance(st.color[a], st.color[b]) >= same_color and (
+                _stacked(st, int(a), int(b), stack_tol_m, thick_m) or (np.isfinite(step) and step >= step_m))
+            if not apart:
+                ra, rb = find(int(a)), find(int(b))
+                if ra != rb:
+                    root[max(ra, rb)] = min(ra, rb)
+    groups = sorted({find(int(k)) for k in keep})
+    for k in keep:
+        lut[k] = find(int(k))
+    rest = np.asarray([int(k) for k in members if int(k) not in root], dtype=np.int64)
+    if rest.size == 0:
+        return
+    if not groups:
+        lut[members] = members[int(np.argmax(st.area[members]))]
+        return
+    # The other pieces, in clusters of touching ones: a cluster joins the keeper it shares most outline
+    # with when that is a fair share of its own outline, else it is an object of its own (textured
+    # pieces of a drill that the smeared depth joined to a bowl beside it).
+    sub = adjacency[np.ix_(rest, rest)] > 0
+    cluster = -np.ones(rest.size, dtype=np.int64)
+    for i in range(rest.size):
+        if cluster[i] >= 0:
+            continue
+        cluster[i] = i
+        stack = [i]
+        while stack:
+            u = stack.pop()
+            for v in np.flatnonzero(sub[u] & (cluster < 0)):
+                cluster[v] = i
+                stack.append(int(v))
+    gidx = np.asarray(groups)
+    for c in np.unique(cluster):
+        ks = rest[cluster == c]
+        shared = np.zeros(gidx.size)
+        for j, grp in enumerate(gidx):
+            in_grp = keep[[find(int(k)) == grp for k in keep]]
+            shared[j] = float(adjacency[np.ix_(ks, in_grp)].sum())
+        outline = float(perimeter[ks].sum() - adjacency[np.ix_(ks, ks)].sum())
+        best = int(np.argmax(shared))
+        if shared[best] > 0 and shared[best] >= attach_ratio * outline:
+            lut[ks] = gidx[best]
+        else:
+            lut[ks] = ks[int(np.argmax(st.area[ks]))]
 
 
 def split_necks(segments: np.ndarray, radius_px: int, min_part: int) -> np.ndarray:

@@ -44,6 +44,8 @@ class HollowConfig:
     # Floor seen over this much of the inside is a tray whatever the cover (two blocks of its colour
     # level with the rim); solid boxes and cylinders show at most 0.02 (mixed pixels at their edges).
     sure_floor: float = 0.15
+    wall_share: float = 0.6
+    min_walls: int = 3  # measured: every visible sim tray lines all four, real cans, drills and bowls 0-3
 
 
 @dataclass(frozen=True, slots=True)
@@ -53,6 +55,7 @@ class Hollowness:
     short_m: float
     cover: float
     floor: float
+    walls: int = 4  # sides of the footprint rectangle the mask's own points line (a tray has all four)
 
 
 Window = tuple[slice, slice]
@@ -122,11 +125,27 @@ def measure_window(ab: np.ndarray, h: np.ndarray, valid: np.ndarray, mask: np.nd
     n_seen = max(int(seen.sum()), 1)
     cover = int((np.bincount(cell[near_top], minlength=nx * ny) > 0).sum()) / n_seen
     floor = int((np.bincount(cell[low], minlength=nx * ny) > 0).sum()) / n_seen
-    return Hollowness(top, long_m, short_m, cover, floor)
+    own_s = sv & sm
+    walls = _walls(u[own_s], v[own_s], rw / 2.0, rh / 2.0, cfg)
+    return Hollowness(top, long_m, short_m, cover, floor, walls)
+
+
+def _walls(u: np.ndarray, v: np.ndarray, half_u: float, half_v: float, cfg: HollowConfig) -> int:
+    """How many sides of the footprint rectangle (half sizes ``half_u``, ``half_v``) the mask's points
+    line along at least ``wall_share`` of their length: a tray's rim runs round its floor, the notch of
+    an L-shaped object or the table seen past a lying can is open on one or two sides."""
+    n = 0
+    for along, across, half_along, half_across in ((v, u, half_v, half_u), (v, -u, half_v, half_u),
+                                                   (u, v, half_u, half_v), (u, -v, half_u, half_v)):
+        band = across > half_across - cfg.inset_m
+        cells = max(1, int(2 * half_along / cfg.cell_m))
+        idx = np.clip(((along[band] + half_along) / cfg.cell_m).astype(np.int64), 0, cells - 1)
+        n += int(np.unique(idx).size >= cfg.wall_share * cells)
+    return n
 
 
 def is_hollow(m: Hollowness | None, cfg: HollowConfig) -> bool:
-    return (m is not None and m.long_m >= cfg.min_long_m and m.short_m >= cfg.min_short_m
+    return (m is not None and m.long_m >= cfg.min_long_m and m.short_m >= cfg.min_short_m and m.walls >= cfg.min_walls
             and m.floor > cfg.min_floor and (m.cover < cfg.max_cover or m.floor >= cfg.sure_floor))
 
 

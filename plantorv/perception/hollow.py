@@ -45,7 +45,7 @@ class HollowConfig:
     # level with the rim); solid boxes and cylinders show at most 0.02 (mixed pixels at their edges).
     sure_floor: float = 0.15
     wall_share: float = 0.6
-    min_walls: int = 3  # measured: every visible sim tray lines all four, real cans, drills and bowls 0-3
+    min_walls: int = 4  # measured: every visible sim tray lines all four; real cans, drills and bowls 0-3
 
 
 @dataclass(frozen=True, slots=True)

@@ -218,7 +218,8 @@ def _bridged(members: np.ndarray, keep: np.ndarray, adjacency: np.ndarray, perim
 
 def reconcile(pieces: np.ndarray, segments: np.ndarray, st: PieceStats, printed: np.ndarray, depth: np.ndarray,
               *, same_color: float, min_share: float = 0.03, stack_tol_m: float = 0.012, thick_m: float = 0.02,
-              step_m: float = 0.01, step_px: int = 2, bridge_ratio: float = 0.2) -> np.ndarray:
+              step_m: float = 0.01, step_px: int = 2, bridge_ratio: float = 0.2, attach_ratio: float = 0.3
+              ) -> np.ndarray:
     """Merge the colour ``pieces`` by the surface ``segments`` they lie on (see the module docstring).
 
     In one segment the *keepers* are uniform pieces holding at least ``min_share`` of it.
@@ -305,15 +306,14 @@ def _group(members: np.ndarray, keep: np.ndarray, printed: bool, lut: np.ndarray
                 cluster[v] = i
                 stack.append(int(v))
     gidx = np.asarray(groups)
+    g_members = [keep[[find(int(k)) == grp for k in keep]] for grp in gidx]
+    g_outline = [float(perimeter[gm].sum() - adjacency[np.ix_(gm, gm)].sum()) for gm in g_members]
     for c in np.unique(cluster):
         ks = rest[cluster == c]
-        shared = np.zeros(gidx.size)
-        for j, grp in enumerate(gidx):
-            in_grp = keep[[find(int(k)) == grp for k in keep]]
-            shared[j] = float(adjacency[np.ix_(ks, in_grp)].sum())
+        shared = np.array([float(adjacency[np.ix_(ks, gm)].sum()) for gm in g_members])
         outline = float(perimeter[ks].sum() - adjacency[np.ix_(ks, ks)].sum())
         best = int(np.argmax(shared))
-        if shared[best] > 0 and shared[best] >= attach_ratio * outline:
+        if shared[best] > 0 and shared[best] >= attach_ratio * min(outline, g_outline[best]):
             lut[ks] = gidx[best]
         else:
             lut[ks] = ks[int(np.argmax(st.area[ks]))]

@@ -104,6 +104,7 @@ class GeometricConfig:
     crease_angle_deg: float = 40.0
     steep_angle_deg: float = 65.0
     min_object_area_m2: float = 4e-4  # an object shows at least 4 cm² of surface (a 3 cm block shows 9+)
+    alone_area_m2: float = 1e-3  # ... and 10 cm² when it touches nothing (seen whole)
     neck_m: float = 0.012  # smeared depth joining two objects through a bridge narrower than this: cut
     neck_part_frac: float = 1.5e-3  # each side of such a cut holds at least this share of the image  # normals turning towards each other by more: a concave crease
 
@@ -192,7 +193,7 @@ class GeometricSegmenter:
         labels = absorb_rim_pieces(labels, h, chroma, cfg, kinds, ab)
         labels = split_standing(labels, h, cfg, kinds, ab, depth_edges)
         labels = split_stacks(labels, h, ctx.points_camera, plane, kinds, fragment)
-        labels = absorb_specks(labels, depth, ctx.frame.rig.color.fx, cfg.min_object_area_m2)
+        labels = absorb_specks(labels, depth, ctx.frame.rig.color.fx, cfg.min_object_area_m2, cfg.alone_area_m2)
 
         ids = [int(k) for k in np.unique(labels) if k > 0 and int((labels == k).sum()) >= min_area]
         masks = [labels == k for k in ids]

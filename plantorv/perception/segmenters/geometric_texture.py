@@ -354,17 +354,19 @@ def split_necks(segments: np.ndarray, radius_px: int, min_part: int) -> np.ndarr
     return out
 
 
-def absorb_specks(labels: np.ndarray, depth: np.ndarray, fx: float, min_area_m2: float) -> np.ndarray:
-    """Labels whose visible surface (pixels × (z/fx)² at their median depth) is smaller than
-    ``min_area_m2`` are not objects of their own: they join the label they touch most (within the band of
-    flying pixels between touching objects, a 320th of the image width), or vanish (a speck of smeared
-    depth on the table, a sliver left at an object's edge)."""
+def absorb_specks(labels: np.ndarray, depth: np.ndarray, fx: float, min_area_m2: float,
+                  alone_area_m2: float) -> np.ndarray:
+    """Labels whose visible surface (pixels × (z/fx)² at their median depth) is too small to be an object
+    of their own: one under ``min_area_m2`` joins the label it touches most (within the band of flying
+    pixels between touching objects, a 320th of the image width): a sliver left at an object's edge; one
+    touching nothing vanishes unless it shows ``alone_area_m2`` (a speck of smeared depth at the table's
+    far edge; an isolated object is seen whole, so a 3 cm block shows more)."""
     n = int(labels.max()) + 1
     if n <= 1:
         return labels
     lut = np.arange(n, dtype=np.int32)
     slices = ndimage.find_objects(labels)
-    small: list[int] = []
+    area = np.zeros(n)
     for k, sl in enumerate(slices, start=1):
         if sl is None:
             continue
@@ -372,12 +374,12 @@ def absorb_specks(labels: np.ndarray, depth: np.ndarray, fx: float, min_area_m2:
         z = depth[sl][m]
         z = z[np.isfinite(z)]
         zc = float(np.median(z)) if z.size else float(np.nanmedian(depth)) if np.isfinite(depth).any() else 1.0
-        if float(m.sum()) * (zc / fx) ** 2 < min_area_m2:
-            small.append(k)
+        area[k] = float(m.sum()) * (zc / fx) ** 2
+    small = [k for k in range(1, n) if slices[k - 1] is not None and area[k] < alone_area_m2]
     if not small:
         return labels
     is_small = np.zeros(n, dtype=bool)
-    is_small[small] = True
+    is_small[[k for k in small if area[k] < min_area_m2]] = True
     reach = max(2, round(labels.shape[1] / 320))
     disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * reach + 1, 2 * reach + 1))
     hh, ww = labels.shape
@@ -389,6 +391,10 @@ def absorb_specks(labels: np.ndarray, depth: np.ndarray, fx: float, min_area_m2:
         win = labels[y0:y1, x0:x1]
         ring = (cv2.dilate((win == k).astype(np.uint8), disk) > 0) & (win != k) & (win > 0)
         near = win[ring]
-        near = near[~is_small[near]]
-        lut[k] = int(np.bincount(near).argmax()) if near.size else 0
+        if near.size:
+            if is_small[k]:
+                near = near[~is_small[near]]
+                lut[k] = int(np.bincount(near).argmax()) if near.size else 0
+        else:
+            lut[k] = 0
     return lut[labels]

@@ -274,9 +274,15 @@ def _group(members: np.ndarray, keep: np.ndarray, printed: bool, lut: np.ndarray
 
     for i, a in enumerate(keep):
         for b in keep[i + 1:]:
-            step = _boundary_step(pieces, depth, int(a), int(b), step_px) if not printed else 0.0
-            apart = not printed and piece_distance(st.color[a], st.color[b]) >= same_color and (
-                _stacked(st, int(a), int(b), stack_tol_m, thick_m) or (np.isfinite(step) and step >= step_m))
+            if printed:
+                apart = False
+            elif piece_distance(st.color[a], st.color[b]) < same_color:
+                # One colour: one object where they touch; apart when something lies between them (the
+                # orange blocks at the bottom and the top of an orange-yellow-orange tower).
+                apart = adjacency[a, b] == 0
+            else:
+                step = _boundary_step(pieces, depth, int(a), int(b), step_px)
+                apart = _stacked(st, int(a), int(b), stack_tol_m, thick_m) or bool(np.isfinite(step) and step >= step_m)
             if not apart:
                 ra, rb = find(int(a)), find(int(b))
                 if ra != rb:

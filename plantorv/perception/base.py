@@ -29,6 +29,7 @@ import numpy as np
 
 from plantorv.model.frame import RGBDFrame
 from plantorv.model.scene import Plane
+from plantorv.perception.surfaces import Surface
 from plantorv.perception.table import TableModel
 
 
@@ -55,7 +56,8 @@ class FrameContext:
     ``points_camera``: (H, W, 3) float32 colour-camera points in metres (NaN where invalid).
     ``support_plane``: the table plane in the colour-camera frame, when already estimated.
     ``table``: the table's noise and extent (:class:`plantorv.perception.table.TableModel`), when known:
-    only points over it can be objects.
+    only points over it can be objects; ``over_table``: (H, W) the pixel's point lies over it.
+    ``surface``: normals of the cloud (:class:`plantorv.perception.surfaces.Surface`), when computed.
     """
 
     frame: RGBDFrame
@@ -64,6 +66,8 @@ class FrameContext:
     labels: tuple[str, ...] | None = None
     support_plane: Plane | None = None
     table: TableModel | None = None
+    over_table: np.ndarray | None = None
+    surface: Surface | None = None
 
     @property
     def rgb(self) -> np.ndarray:

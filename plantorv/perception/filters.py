@@ -60,7 +60,7 @@ class FilterConfig:
     # A mask that fills less than this share of its own bounding box is scattered pixels (a shadow edge,
     # a rim sliver left after carving), not an object; real objects, even thin diagonal ones, fill more.
     min_bbox_fill: float | None = 0.12
-    off_table_fraction: float | None = 0.5
+    off_table_fraction: float | None = 0.35
     max_lift_m: float | None = 0.06
 
 

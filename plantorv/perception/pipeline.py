@@ -27,6 +27,7 @@ from plantorv.perception.grounding import DEPTH_METHODS, Grounded, ground
 from plantorv.perception.hollow import mark_hollow
 from plantorv.perception.plane import fit_support_plane, heights
 from plantorv.perception.registration import deproject_image
+from plantorv.perception.surfaces import surface
 from plantorv.perception.table import fit_table
 
 log = get_logger("perception")
@@ -98,15 +99,17 @@ def perceive(
         else:
             seg_b = _open(stack, "segmenter", segmenter, opts)
             ctx = make_context(frame, depth_m, label_t)
-            table = fit_table(ctx.points_camera, frame.rig.T_base_camera)
+            srf = surface(ctx.points_camera, frame.rig.color.fx, float(np.nanmedian(depth_m)))
+            table = fit_table(ctx.points_camera, frame.rig.T_base_camera, srf=srf)
             plane = table.plane
+            over = table.over_table(ctx.points_camera)
             ctx = FrameContext(frame=frame, depth_m=depth_m, points_camera=ctx.points_camera, labels=label_t,
-                               support_plane=plane, table=table)
+                               support_plane=plane, table=table, over_table=over, surface=srf)
             segments = list(seg_b.segment(ctx))
             cfg = filters or getattr(seg_b, "default_filters", None) or FilterConfig()
             robot = robot_base_pixels(ctx.points_camera, frame.rig.T_base_camera, cfg.robot_base_radius_m)
             h = heights(ctx.points_camera, plane)
-            kept, _dropped = apply_filters(segments, cfg, h, robot, table.over_table(ctx.points_camera))
+            kept, _dropped = apply_filters(segments, cfg, h, robot, over)
             kept = mark_hollow(ctx, kept, h)
             anns = list(ann_b.annotate(ctx, kept)) if kept else []
             if len(anns) != len(kept):

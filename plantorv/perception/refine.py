@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from scipy import ndimage
 
 from plantorv.perception.segmenters.geometric_chroma import chromaticity
 
@@ -57,52 +58,55 @@ def _hist(b: np.ndarray) -> np.ndarray:
     return h / max(float(h.sum()), 1.0)
 
 
-def refine_masks(masks: list[np.ndarray], rgb: np.ndarray, table_px: np.ndarray, config: RefineConfig | None = None
-                 ) -> list[np.ndarray]:
+def refine_masks(masks: list[np.ndarray], rgb: np.ndarray, table_px: np.ndarray, config: RefineConfig | None = None,
+                 feat: np.ndarray | None = None) -> list[np.ndarray]:
     """Fill and trim every mask from colour (see the module docstring); ``table_px``: (H, W) bool pixels
-    known to be the table (points on the plane). Masks stay disjoint."""
+    known to be the table (points on the plane); ``feat``: the image's chromaticity features when
+    already computed. Masks stay disjoint: a pixel two masks would claim stays with its first owner."""
     cfg = config or RefineConfig()
     if not masks:
         return masks
     hh, ww = rgb.shape[:2]
-    bins = _bins(chromaticity(rgb))
+    bins = _bins(feat if feat is not None else chromaticity(rgb))
     taken = np.zeros((hh, ww), dtype=np.int32)
     for i, m in enumerate(masks, start=1):
         taken[m] = i
+    boxes = ndimage.find_objects(taken, max_label=len(masks))
     side = min(hh, ww)
     band = max(1, round(side * cfg.trim_band_frac))
     ring_px = max(3, round(side * cfg.ring_frac))
-    out: list[np.ndarray] = []
-    for i, m in enumerate(masks, start=1):
-        ys, xs = np.nonzero(m)
-        if xs.size < 3:
-            out.append(m)
+    disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * ring_px + 1, 2 * ring_px + 1))
+    inner_k = np.ones((2 * band + 1, 2 * band + 1), np.uint8)
+    owner = taken.copy()
+    for i, box in enumerate(boxes, start=1):
+        if box is None:
             continue
         pad = ring_px + 2
-        y0, y1 = max(0, int(ys.min()) - pad), min(hh, int(ys.max()) + pad + 1)
-        x0, x1 = max(0, int(xs.min()) - pad), min(ww, int(xs.max()) + pad + 1)
-        win_m = m[y0:y1, x0:x1]
+        y0, y1 = max(0, box[0].start - pad), min(hh, box[0].stop + pad)
+        x0, x1 = max(0, box[1].start - pad), min(ww, box[1].stop + pad)
+        win_t = taken[y0:y1, x0:x1]
+        win_m = win_t == i
+        ys, xs = np.nonzero(win_m)
+        if xs.size < 3:
+            continue
         hull = np.zeros(win_m.shape, np.uint8)
-        cv2.fillConvexPoly(hull, cv2.convexHull(np.stack([xs - x0, ys - y0], axis=1).astype(np.int32)), 1)
-        disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * ring_px + 1, 2 * ring_px + 1))
-        ring = (cv2.dilate(hull, disk) > 0) & (hull == 0) & table_px[y0:y1, x0:x1] & (taken[y0:y1, x0:x1] == 0)
+        cv2.fillConvexPoly(hull, cv2.convexHull(np.stack([xs, ys], axis=1).astype(np.int32)), 1)
+        ring = (cv2.dilate(hull, disk) > 0) & (hull == 0) & table_px[y0:y1, x0:x1] & (win_t == 0)
         core = cv2.erode(win_m.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
         b = bins[y0:y1, x0:x1]
         if int(ring.sum()) < cfg.min_samples or int(core.sum()) < cfg.min_samples:
-            out.append(m)
             continue
         h_obj, h_tab = _hist(b[core]), _hist(b[ring])
         post = h_obj / np.maximum(h_obj + h_tab, 1e-12)
         p = post[b]
-        new = win_m.copy()
-        free = (hull > 0) & (taken[y0:y1, x0:x1] == 0)
-        new |= free & (p > cfg.fill_above)
-        inner = cv2.erode(win_m.astype(np.uint8), np.ones((2 * band + 1, 2 * band + 1), np.uint8)) > 0
+        win_o = owner[y0:y1, x0:x1]
+        new = win_m | ((hull > 0) & (win_o == 0) & (p > cfg.fill_above))
+        inner = cv2.erode(win_m.astype(np.uint8), inner_k) > 0
         new &= ~(win_m & ~inner & (p < cfg.trim_below))
-        full = m.copy()
-        full[y0:y1, x0:x1] = new
-        out.append(_largest_parts(full) if full.any() else m)
-    return _disjoint(out)
+        new = _largest_parts(new) if new.any() else win_m
+        win_o[win_m & ~new] = 0
+        win_o[new & (win_o == 0)] = i
+    return [owner == i for i in range(1, len(masks) + 1)]
 
 
 def _largest_parts(m: np.ndarray, share: float = 0.05) -> np.ndarray:
@@ -114,14 +118,3 @@ def _largest_parts(m: np.ndarray, share: float = 0.05) -> np.ndarray:
     keep = np.zeros(n, dtype=bool)
     keep[1:] = areas >= share * areas.max()
     return np.asarray(keep[lab])
-
-
-def _disjoint(masks: list[np.ndarray]) -> list[np.ndarray]:
-    """Pixels two refined masks both claim stay with neither's newcomer: the first mask keeps them."""
-    owner = np.zeros(masks[0].shape, dtype=np.int32)
-    out = []
-    for i, m in enumerate(masks, start=1):
-        mine = m & (owner == 0)
-        owner[mine] = i
-        out.append(mine)
-    return out

@@ -1,7 +1,8 @@
 """What stands on the table: masks off the table's extent, and masks that float, are not objects.
 
 * **Off the table**: most of a mask's points project outside the table's extent (the prism of
-  :mod:`plantorv.perception.table`): the floor, a chair, a shelf, a wall behind the table's edge.
+  :mod:`plantorv.perception.table`) or lie below the table: the floor, a chair, a shelf, a wall behind
+  the table's edge.
 * **Floating**: an object rests on the table or on another object. A mask whose lowest points (a low
   percentile of its heights) are well above the table, and that touches no mask which is itself supported,
   hangs in the air: a lamp, a shelf board over the table, a hand or the robot's gripper in view. An
@@ -16,13 +17,16 @@ import cv2
 import numpy as np
 
 
-def off_table_share(mask: np.ndarray, over_table: np.ndarray, heights_m: np.ndarray) -> float:
-    """Share of the mask's valid points that are not over the table (0 for a mask without depth)."""
+def off_table_share(mask: np.ndarray, over_table: np.ndarray, heights_m: np.ndarray, below_m: float = 0.02
+                    ) -> float:
+    """Share of the mask's valid points that are not over the table, or lie more than ``below_m`` under
+    its plane (the floor seen past its edge); 0 for a mask without depth."""
     valid = mask & np.isfinite(heights_m)
     n = int(valid.sum())
     if n == 0:
         return 0.0
-    return 1.0 - float((valid & over_table).sum()) / n
+    on = valid & over_table & (heights_m > -below_m)
+    return 1.0 - float(on.sum()) / n
 
 
 def unsupported(masks: Sequence[np.ndarray], heights_m: np.ndarray, max_lift_m: float,

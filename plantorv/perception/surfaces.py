@@ -9,6 +9,7 @@ creases sharp, long enough that the sensor's noise does not dominate the normal.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -19,18 +20,6 @@ def baseline_px(fx: float, depth_m: float, baseline_m: float = 0.008, lo: int = 
     if not (math.isfinite(depth_m) and depth_m > 0):
         return lo
     return int(min(hi, max(lo, round(baseline_m * fx / depth_m))))
-
-
-def _shift(a: np.ndarray, dy: int, dx: int) -> np.ndarray:
-    """``out[y, x] = a[y + dy, x + dx]`` with NaN outside the image."""
-    out = np.full_like(a, np.nan)
-    hh, ww = a.shape[:2]
-    ys = slice(max(0, -dy), min(hh, hh - dy))
-    xs = slice(max(0, -dx), min(ww, ww - dx))
-    yt = slice(max(0, dy), min(hh, hh + dy))
-    xt = slice(max(0, dx), min(ww, ww + dx))
-    out[ys, xs] = a[yt, xt]
-    return out
 
 
 def smooth_points(points: np.ndarray, k: int) -> np.ndarray:
@@ -50,16 +39,53 @@ def smooth_points(points: np.ndarray, k: int) -> np.ndarray:
 
 def normals(points: np.ndarray, r: int) -> np.ndarray:
     """(H, W, 3) unit normals from central differences at offset ``r``, oriented towards the camera
-    (n·p < 0); NaN where a neighbour is missing."""
-    dx = _shift(points, 0, r) - _shift(points, 0, -r)
-    dy = _shift(points, r, 0) - _shift(points, -r, 0)
-    n = np.cross(dx, dy)
-    norm = np.linalg.norm(n, axis=-1, keepdims=True)
+    (n·p < 0); NaN where a neighbour is missing and in the ``r``-pixel border."""
+    p = np.asarray(points, dtype=np.float32)
+    hh, ww = p.shape[:2]
+    out = np.full(p.shape, np.nan, dtype=np.float32)
+    if hh <= 2 * r or ww <= 2 * r:
+        return out
+    core = (slice(r, hh - r), slice(r, ww - r))
+    dx = p[r:hh - r, 2 * r:] - p[r:hh - r, : ww - 2 * r]
+    dy = p[2 * r:, r:ww - r] - p[: hh - 2 * r, r:ww - r]
+    nx = dx[..., 1] * dy[..., 2] - dx[..., 2] * dy[..., 1]
+    ny = dx[..., 2] * dy[..., 0] - dx[..., 0] * dy[..., 2]
+    nz = dx[..., 0] * dy[..., 1] - dx[..., 1] * dy[..., 0]
     with np.errstate(invalid="ignore", divide="ignore"):
-        n = n / norm
-        flip = np.einsum("...i,...i->...", n, points) > 0
-    n[flip] *= -1.0
-    return n.astype(np.float32)
+        inv = 1.0 / np.sqrt(nx * nx + ny * ny + nz * nz)
+        c = p[core]
+        sign = np.where(nx * c[..., 0] + ny * c[..., 1] + nz * c[..., 2] > 0, -inv, inv)
+    out[core] = np.stack([nx * sign, ny * sign, nz * sign], axis=-1)
+    return out
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Surface:
+    """The organised cloud's surface on a grid of every ``step``-th pixel: smoothed points, normals at a
+    baseline of ``r`` grid pixels. Normals at a baseline of several pixels vary slowly, so a 1080p frame
+    needs them on no finer grid than a VGA one (``step`` 2)."""
+
+    points: np.ndarray  # (h, w, 3) on the grid
+    normals: np.ndarray  # (h, w, 3)
+    r: int
+    step: int
+
+    def full(self, grid_mask: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+        """A grid mask back at the image's size (each grid pixel covers ``step × step`` pixels)."""
+        if self.step == 1:
+            return grid_mask[: shape[0], : shape[1]]
+        up = np.repeat(np.repeat(grid_mask, self.step, axis=0), self.step, axis=1)
+        return np.ascontiguousarray(up[: shape[0], : shape[1]])
+
+
+def surface(points: np.ndarray, fx: float, depth_m: float, baseline_m: float = 0.008) -> Surface:
+    """:class:`Surface` of (H, W, 3) camera points at a baseline of ``baseline_m`` at depth ``depth_m``
+    (``fx`` the camera's focal length in pixels)."""
+    r = baseline_px(fx, depth_m, baseline_m, hi=24)
+    step = max(1, r // 4)
+    grid = smooth_points(np.ascontiguousarray(points[::step, ::step]), 3)
+    rg = max(2, round(r / step))
+    return Surface(points=grid, normals=normals(grid, rg), r=rg, step=step)
 
 
 def flying(points: np.ndarray, nrm: np.ndarray, max_angle_deg: float = 78.0) -> np.ndarray:
@@ -78,16 +104,24 @@ def concave_creases(points: np.ndarray, nrm: np.ndarray, r: int, min_angle_deg: 
     (the two points closer than ``max_gap_m``). Where one object stands on another, or a handle meets a
     body, the surfaces meet in such a crease; the faces of a box meet in convex ones, a bowl's inside
     curves too gently."""
-    thr = 2.0 * math.sin(math.radians(min_angle_deg) / 2.0)  # |n1 − n2| at that angle
-    out = np.zeros(points.shape[:2], dtype=bool)
-    for dy, dx in ((0, r), (r, 0)):
-        p1, p2 = _shift(points, -dy, -dx), _shift(points, dy, dx)
-        n1, n2 = _shift(nrm, -dy, -dx), _shift(nrm, dy, dx)
+    thr = np.float32(2.0 * math.sin(math.radians(min_angle_deg) / 2.0))  # |n1 − n2| at that angle
+    hh, ww = points.shape[:2]
+    out = np.zeros((hh, ww), dtype=bool)
+    if hh <= 2 * r or ww <= 2 * r:
+        return out
+    for axis in (1, 0):
+        if axis == 1:
+            p1, p2, n1, n2 = points[:, : ww - 2 * r], points[:, 2 * r:], nrm[:, : ww - 2 * r], nrm[:, 2 * r:]
+            target = out[:, r:ww - r]
+        else:
+            p1, p2, n1, n2 = points[: hh - 2 * r], points[2 * r:], nrm[: hh - 2 * r], nrm[2 * r:]
+            target = out[r:hh - r]
         d = p1 - p2
-        dist = np.linalg.norm(d, axis=-1)
+        dn = n1 - n2
+        dist = np.sqrt(np.einsum("...i,...i->...", d, d))
         with np.errstate(invalid="ignore", divide="ignore"):
-            conv = np.einsum("...i,...i->...", n1 - n2, d) / dist
-            out |= (conv < -thr) & (dist < max_gap_m)
+            conv = np.einsum("...i,...i->...", dn, d) / dist
+            target |= (conv < -thr) & (dist < max_gap_m)
     return out
 
 

@@ -30,7 +30,7 @@ from plantorv.logs import get_logger
 from plantorv.model.scene import Plane
 from plantorv.model.transform import Transform
 from plantorv.perception.plane import PlaneFitConfig, plane_basis, ransac_planes
-from plantorv.perception.surfaces import normals, smooth_points
+from plantorv.perception.surfaces import Surface, normals, smooth_points
 
 log = get_logger("perception")
 
@@ -165,16 +165,16 @@ def _extent(ab: np.ndarray, cfg: TableConfig) -> tuple[tuple[float, float], np.n
     return (float(lo[0]), float(lo[1])), dist, hull_ab
 
 
-def _table_points(points: np.ndarray, n: np.ndarray, d: float, sigma_1m: float) -> np.ndarray:
-    """The points on the table plane (within three noise σ) whose own surface is level with it: where a
-    wall or a box face crosses the plane its band of 'inliers' would stretch the extent."""
+def _table_points(points: np.ndarray, n: np.ndarray, d: float, sigma_1m: float, nrm: np.ndarray | None
+                  ) -> np.ndarray:
+    """The points on the table plane (within three noise σ) whose own surface is level with it (``nrm``,
+    the normals at each point, when known): where a wall or a box face crosses the plane its band of
+    'inliers' would stretch the extent."""
     p = np.asarray(points, dtype=np.float32)
     h = p @ n.astype(np.float32) + np.float32(d)
     z = np.nan_to_num(p[..., 2])
     on = np.abs(np.nan_to_num(h, nan=1.0)) < np.maximum(3.0 * sigma_1m * z * z, 0.003)
-    if p.ndim == 3:
-        r = max(2, round(min(p.shape[:2]) / 120))
-        nrm = normals(smooth_points(p, 3), r)
+    if nrm is not None:
         with np.errstate(invalid="ignore"):
             on &= (nrm @ n.astype(np.float32)) > np.float32(math.cos(math.radians(25.0)))
     pts = p[on]
@@ -183,11 +183,23 @@ def _table_points(points: np.ndarray, n: np.ndarray, d: float, sigma_1m: float) 
     return pts
 
 
-def fit_table(points: np.ndarray, t_base_camera: Transform | None = None, config: TableConfig | None = None
-              ) -> TableModel:
-    """The table under the objects in (H, W, 3) camera points (NaN invalid); a clear error when none."""
+def fit_table(points: np.ndarray, t_base_camera: Transform | None = None, config: TableConfig | None = None,
+              srf: Surface | None = None) -> TableModel:
+    """The table under the objects in (H, W, 3) camera points (NaN invalid); a clear error when none.
+    ``srf``: the cloud's surface (:func:`plantorv.perception.surfaces.surface`) when already computed;
+    the table is fitted on its grid (a plane needs no more than every other pixel of a 1080p frame)."""
     cfg = config or TableConfig()
-    pts, planes = _candidates(points, cfg)
+    p = np.asarray(points, dtype=np.float32)
+    if p.ndim == 3:
+        if srf is None:
+            step = max(1, round(min(p.shape[:2]) / 480))
+            grid = np.ascontiguousarray(p[::step, ::step])
+            srf = Surface(points=grid, normals=normals(smooth_points(grid, 3), max(2, round(min(grid.shape[:2]) / 120))),
+                          r=2, step=step)
+        grid_pts, grid_nrm = p[:: srf.step, :: srf.step], srf.normals
+    else:
+        grid_pts, grid_nrm = p, None
+    pts, planes = _candidates(grid_pts, cfg)
     reasons: list[str] = []
     best: tuple[np.ndarray, float, float] | None = None
     for n, d, share in planes:
@@ -209,7 +221,7 @@ def fit_table(points: np.ndarray, t_base_camera: Transform | None = None, config
     h = pts @ n.astype(np.float32) + np.float32(d)
     band = np.abs(h) < cfg.plane.inlier_m
     sigma = _noise(h[band], pts[band, 2], cfg)
-    ab = _table_points(points, n, d, sigma) @ basis[:2].T
+    ab = _table_points(grid_pts, n, d, sigma, grid_nrm) @ basis[:2].T
     origin, dist, hull = _extent(ab, cfg)
     log.info("table: n=%s d=%.3f, %.0f%% of in-range points, sigma(1 m)=%.1f mm, hull %d vertices",
              np.round(n, 3), d, 100 * frac, 1000 * sigma, hull.shape[0])

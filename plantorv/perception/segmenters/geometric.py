@@ -59,7 +59,7 @@ from plantorv.perception.segmenters.geometric_texture import (
     surface_segments,
     texture_share,
 )
-from plantorv.perception.surfaces import baseline_px, concave_creases, flying, normals, smooth_points
+from plantorv.perception.surfaces import baseline_px, concave_creases, flying, surface
 from plantorv.perception.segmenters.geometric_trays import absorb_rim_pieces, enclosed_regions
 
 log = get_logger("perception")
@@ -102,7 +102,6 @@ class GeometricConfig:
     surface_baseline_m: float = 0.008  # normals from points this far apart on the surface
     flying_angle_deg: float = 78.0  # a surface seen more edge-on than this is a smeared depth jump
     crease_angle_deg: float = 40.0
-    steep_angle_deg: float = 65.0
     min_object_area_m2: float = 4e-4  # an object shows at least 4 cm² of surface (a 3 cm block shows 9+)
     alone_area_m2: float = 1e-3  # ... and 10 cm² when it touches nothing (seen whole)
     neck_m: float = 0.012  # smeared depth joining two objects through a bridge narrower than this: cut
@@ -145,13 +144,14 @@ class GeometricSegmenter:
         # Candidates: points above the table, and pixels without depth whose colour is not the table's
         # (dark surfaces without sensor return, flying-pixel gaps on thin rims).
         not_table = _chroma_distance(chroma, ref) > cfg.table_chroma
-        over = ctx.table.over_table(ctx.points_camera) if ctx.table is not None else valid
+        over = ctx.over_table if ctx.over_table is not None else (
+            ctx.table.over_table(ctx.points_camera) if ctx.table is not None else valid)
         cand = (valid & over & (h > cfg.min_height_m)) | (~valid & not_table & _depth_field_of_view(valid))
 
         depth_edges = _depth_edges(depth, cfg)
         color_edges = _color_edges(chroma, cfg)
-        surface, steep = _surface_edges(ctx, cand, cfg)
-        edges = depth_edges | color_edges | surface | ~valid
+        breaks = _surface_edges(ctx, cand, cfg)
+        edges = depth_edges | color_edges | breaks | ~valid
         core = (cand & ~edges).astype(np.uint8)
         n, labels, stats, _ = cv2.connectedComponentsWithStats(core, connectivity=4)
         min_area = max(4, int(cfg.min_area_frac * hh * ww))
@@ -166,9 +166,9 @@ class GeometricSegmenter:
         labels = _keep_dark_apart(labels, _assign_nearest(labels, cand & valid), dark)
         labels = _join_same_color(labels, _assign_nearest(labels, cand), chroma, cfg)
         labels = _label_orphans(labels, cand, valid & (h > cfg.min_height_m), fragment)
-        labels = _merge_continuous(labels, depth, chroma, cfg, depth_edges | surface)
+        labels = _merge_continuous(labels, depth, chroma, cfg, depth_edges | breaks)
         # Geometry first: the surface segments decide which colour pieces are one object.
-        segments = surface_segments(cand & valid, cand & valid & ~(depth_edges | surface), fragment)
+        segments = surface_segments(cand & valid, cand & valid & ~(depth_edges | breaks), fragment)
         neck = baseline_px(ctx.frame.rig.color.fx, float(np.nanmedian(depth[cand])) if cand.any() else 1.0,
                            cfg.neck_m / 2, lo=1, hi=40)
         segments = split_necks(segments, neck, int(cfg.neck_part_frac * hh * ww))
@@ -199,7 +199,7 @@ class GeometricSegmenter:
         masks = [labels == k for k in ids]
         sigma = ctx.table.sigma(np.nan_to_num(depth)) if ctx.table is not None else np.float32(0.002)
         on_table = valid & (np.abs(h) < np.maximum(3.0 * sigma, 0.003))
-        masks = refine_masks(masks, ctx.rgb, on_table)
+        masks = refine_masks(masks, ctx.rgb, on_table, feat=chroma)
         segs = [Segment(mask=m, score=1.0, kind_hint=kinds.get(k)) for k, m in zip(ids, masks, strict=True)
                 if int(m.sum()) >= min_area]
         log.info("geometric: %d segments (%d trays)", len(segs), sum(s.kind_hint == "tray" for s in segs))
@@ -231,18 +231,17 @@ def _depth_edges(depth: np.ndarray, cfg: GeometricConfig) -> np.ndarray:
     return valid & (((zmax - z) > thr) | ((z - zmin) > thr))
 
 
-def _surface_edges(ctx: FrameContext, cand: np.ndarray, cfg: GeometricConfig) -> tuple[np.ndarray, np.ndarray]:
-    """(flying pixels — a depth jump the sensor smeared over several pixels — and concave creases — one
-    object standing on another —, steep pixels: a surface seen more edge-on than ``steep_angle_deg``,
-    where a colour boundary is more likely an object's outline than print), from normals at a baseline of
-    ``surface_baseline_m``."""
-    z = ctx.depth_m[cand & np.isfinite(ctx.depth_m)]
-    zc = float(np.median(z)) if z.size else float("nan")
-    r = baseline_px(ctx.frame.rig.color.fx, zc, cfg.surface_baseline_m)
-    pts = smooth_points(ctx.points_camera, 3)
-    nrm = normals(pts, r)
-    edges = flying(pts, nrm, cfg.flying_angle_deg) | concave_creases(pts, nrm, r, cfg.crease_angle_deg)
-    return np.asarray(edges), flying(pts, nrm, cfg.steep_angle_deg)
+def _surface_edges(ctx: FrameContext, cand: np.ndarray, cfg: GeometricConfig) -> np.ndarray:
+    """Flying pixels (a depth jump the sensor smeared over several pixels) and concave creases (one object
+    standing on another), from normals at a baseline of ``surface_baseline_m``."""
+    srf = ctx.surface
+    if srf is None:
+        z = ctx.depth_m[cand & np.isfinite(ctx.depth_m)]
+        srf = surface(ctx.points_camera, ctx.frame.rig.color.fx, float(np.median(z)) if z.size else float("nan"),
+                      cfg.surface_baseline_m)
+    edges = flying(srf.points, srf.normals, cfg.flying_angle_deg) | concave_creases(
+        srf.points, srf.normals, srf.r, cfg.crease_angle_deg)
+    return srf.full(edges, ctx.shape)
 
 
 def _color_edges(feat: np.ndarray, cfg: GeometricConfig) -> np.ndarray:

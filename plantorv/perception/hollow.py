@@ -9,7 +9,8 @@ shows its floor (low) and what stands on it (other masks), and of its own points
 * ``cover``: the fraction of the inner cells (5 mm) holding points of this mask near its top height;
 * ``floor``: the fraction holding any point of the frame far below that top.
 
-A low, wide mask (top 1.5–9 cm, footprint at least 9 × 6 cm) with ``floor`` over ``min_floor`` and
+A low, wide mask (top 1.5–7 cm, footprint at least 9 × 6 cm, its own points lining at least three sides of
+the footprint rectangle: ``walls``) with ``floor`` over ``min_floor`` and
 ``cover`` under ``max_cover`` (or ``floor`` over ``sure_floor``, whatever the cover: blocks of the tray's
 own colour level with its rim) is marked ``kind_hint="tray"``, which the annotator and the grounding
 (grasp point on the floor, footprint from the rim) use. A box, even with a block on top, shows nothing
@@ -34,7 +35,7 @@ log = get_logger("perception")
 @dataclass(frozen=True, slots=True)
 class HollowConfig:
     min_top_m: float = 0.015
-    max_top_m: float = 0.09
+    max_top_m: float = 0.07  # a tray is shallow (sim trays 3.5-4.5 cm); a lying can, a box is not
     min_long_m: float = 0.09  # the largest block is 6 cm; the smallest tray 14 cm
     min_short_m: float = 0.06
     inset_m: float = 0.015  # walls plus mixed pixels: the inner rectangle starts this far in
@@ -45,7 +46,10 @@ class HollowConfig:
     # level with the rim); solid boxes and cylinders show at most 0.02 (mixed pixels at their edges).
     sure_floor: float = 0.15
     wall_share: float = 0.6
-    min_walls: int = 4  # measured: every visible sim tray lines all four; real cans, drills and bowls 0-3
+    # Measured: every visible sim tray lines all four sides, three when blocks as tall as its rim hide a
+    # wall; real cans, drills and bowls line 0-3, and what they show "inside" is not level.
+    min_walls: int = 3
+    level_m: float = 0.006
 
 
 @dataclass(frozen=True, slots=True)
@@ -121,13 +125,21 @@ def measure_window(ab: np.ndarray, h: np.ndarray, valid: np.ndarray, mask: np.nd
     cell = iy * nx + ix
     seen = np.bincount(cell, minlength=nx * ny) > 0
     near_top = sm[inside] & (sh[inside] >= top - max(0.008, 0.25 * top))
-    low = sh[inside] < 0.4 * top
+    low = (sh[inside] < 0.4 * top) & _level(h, valid, cfg).reshape(-1)[inside]
     n_seen = max(int(seen.sum()), 1)
     cover = int((np.bincount(cell[near_top], minlength=nx * ny) > 0).sum()) / n_seen
     floor = int((np.bincount(cell[low], minlength=nx * ny) > 0).sum()) / n_seen
     own_s = sv & sm
     walls = _walls(u[own_s], v[own_s], rw / 2.0, rh / 2.0, cfg)
     return Hollowness(top, long_m, short_m, cover, floor, walls)
+
+
+def _level(h: np.ndarray, valid: np.ndarray, cfg: HollowConfig) -> np.ndarray:
+    """Pixels whose 5 × 5 neighbourhood spans less than ``level_m`` of height: a floor, not the side of a
+    lying can or the table seen through the notch of an L-shaped object at a slant."""
+    hi = cv2.dilate(np.where(valid, h, -1.0).astype(np.float32), np.ones((5, 5), np.uint8))
+    lo = cv2.erode(np.where(valid, h, 1.0).astype(np.float32), np.ones((5, 5), np.uint8))
+    return np.asarray(valid & (hi - lo < cfg.level_m))
 
 
 def _walls(u: np.ndarray, v: np.ndarray, half_u: float, half_v: float, cfg: HollowConfig) -> int:

@@ -20,11 +20,30 @@ def _args(kb, pred):  # type: ignore[no-untyped-def]
     return {tuple(a.args) for a in kb.derived(pred)}
 
 
+def _same(a: object, b: object, where: str) -> None:
+    """Equal JSON values, floats within 1e-9 relative: the generator's trigonometry may differ in the last
+    digits between numpy builds, which says nothing about the fixture being stale."""
+    if isinstance(a, float) or isinstance(b, float):
+        assert isinstance(a, int | float) and isinstance(b, int | float), where
+        assert a == pytest.approx(b, rel=1e-9, abs=1e-12), where
+    elif isinstance(a, dict):
+        assert isinstance(b, dict) and a.keys() == b.keys(), where
+        for k in a:
+            _same(a[k], b[k], f"{where}.{k}")
+    elif isinstance(a, list):
+        assert isinstance(b, list) and len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            _same(x, y, f"{where}[{i}]")
+    else:
+        assert a == b, where
+
+
 def test_fixture_files_are_current() -> None:
     named = {**{k: v["scene"] for k, v in CATALOGUE.items()}, **paper_scenes()}
     for name, data in named.items():
         path = SCENES / f"{name}.json"
-        assert path.read_text(encoding="utf-8") == render(data), f"rerun tests/knowledge/knowledge_catalogue.py ({name})"
+        stored = json.loads(path.read_text(encoding="utf-8"))
+        _same(stored, json.loads(render(data)), f"{name} (rerun tests/knowledge/knowledge_catalogue.py)")
 
 
 @pytest.mark.parametrize("name", sorted(CATALOGUE))

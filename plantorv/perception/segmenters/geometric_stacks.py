@@ -25,8 +25,10 @@ MIN_GAP_M = 0.025  # and the upper this far above the lower
 BIN_M = 0.005
 STEP_PX = 3  # half-width of the central differences for normals (1080p; scaled with the image)
 LEVEL_FRAC = 4e-5  # a level needs this fraction of the image in upward-facing points
-FACE_SHARE = 0.005  # the lower top face shows at least this share of the upper part's pixels ...
-FACE_MIN_SIDE_M = 0.02  # ... and is this wide across
+FACE_MIN_LONG_M = 0.04  # the lower top face is at least this long (a block top, not a ledge) ...
+FACE_SHARE = 0.02  # ... and shows this share of the upper part's pixels ...
+FACE_WIDE_M = 0.06  # ... or is this long
+FACE_MIN_PX = 25  # scattered up-facing points (inside a mug) are no face
 
 
 def up_facing(points: np.ndarray, plane: Plane, k: int) -> np.ndarray:
@@ -77,13 +79,15 @@ def _faces(levels: list[float]) -> list[float]:
 
 
 def _face_shows(face: np.ndarray, upper_px: int) -> bool:
-    """Is the lower object's top face (table-plane points) a face at all: at least ``FACE_SHARE`` of the
-    upper part's pixels, and at least ``FACE_MIN_SIDE_M`` across (the strip of a block's top beside a
-    smaller block on it wraps round that block)?"""
-    if face.shape[0] < max(8, FACE_SHARE * upper_px):
+    """Is the lower object's top face (table-plane points) the top of an object rather than a ledge of
+    the upper part (a bottle's shoulder, the step of a drill): ``FACE_MIN_PX`` points, ``FACE_MIN_LONG_M`` long, and
+    either ``FACE_SHARE`` of the upper part's pixels or ``FACE_WIDE_M`` long (a strip of a block's top
+    beside a smaller block on it, thin at low resolution; the rim of a bowl under a can)."""
+    if face.shape[0] < FACE_MIN_PX:
         return False
     (_, _), (w, hgt), _ = cv2.minAreaRect(face.astype(np.float32))
-    return min(w, hgt) >= FACE_MIN_SIDE_M
+    long = max(w, hgt)
+    return long >= FACE_MIN_LONG_M and (face.shape[0] >= FACE_SHARE * upper_px or long >= FACE_WIDE_M)
 
 
 def _beside(upper: np.ndarray, lower_face: np.ndarray, share: float = 0.5, margin_m: float = 0.012) -> bool:

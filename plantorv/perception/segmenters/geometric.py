@@ -41,6 +41,7 @@ import numpy as np
 from scipy import ndimage
 
 from plantorv.logs import get_logger
+from plantorv.model.scene import Plane
 from plantorv.perception.base import BackendOptions, FrameContext, Segment
 from plantorv.perception.filters import FilterConfig
 from plantorv.perception.hollow import HollowConfig, is_hollow, measure_window, window
@@ -174,7 +175,7 @@ class GeometricSegmenter:
         segments = split_necks(segments, neck, int(cfg.neck_part_frac * hh * ww))
         band = max(2, round(min(hh, ww) / 240))
         tex = texture_share(labels, color_edges, band)
-        stats = piece_stats(labels, tex <= cfg.textured, chroma, h)
+        stats = piece_stats(labels, tex <= cfg.textured, chroma, h, _up_facing(ctx, plane, cand))
         # Printed: colour edges all over the segment, and most of them inside its pieces rather than on the
         # lines between them (two small blocks, one in front of the other, have a long line and no print).
         printed = (texture_share(segments, color_edges, band) > cfg.printed) & (
@@ -229,6 +230,17 @@ def _depth_edges(depth: np.ndarray, cfg: GeometricConfig) -> np.ndarray:
     thr = np.float32(cfg.depth_jump_m) + np.float32(cfg.depth_jump_rel) * z
     valid = z > 0
     return valid & (((zmax - z) > thr) | ((z - zmin) > thr))
+
+
+def _up_facing(ctx: FrameContext, plane: Plane, cand: np.ndarray) -> np.ndarray:
+    """(H, W) bool: the surface faces up (within 30° of the table's normal)."""
+    srf = ctx.surface
+    if srf is None:
+        z = ctx.depth_m[cand & np.isfinite(ctx.depth_m)]
+        srf = surface(ctx.points_camera, ctx.frame.rig.color.fx, float(np.median(z)) if z.size else float("nan"))
+    with np.errstate(invalid="ignore"):
+        up = srf.normals @ np.asarray(plane.normal, np.float32) > np.float32(0.866)
+    return srf.full(up, ctx.shape)
 
 
 def _surface_edges(ctx: FrameContext, cand: np.ndarray, cfg: GeometricConfig) -> np.ndarray:

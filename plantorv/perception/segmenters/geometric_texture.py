@@ -99,11 +99,15 @@ class PieceStats:
     color: np.ndarray  # (n, 3) median chromaticity features
     low: np.ndarray  # 10th percentile of height above the table (NaN: too few points)
     high: np.ndarray  # 90th percentile
+    up: np.ndarray  # share of its points whose surface faces up (a top face rather than a side)
 
 
-def piece_stats(pieces: np.ndarray, uniform: np.ndarray, feat: np.ndarray, h: np.ndarray) -> PieceStats:
+def piece_stats(pieces: np.ndarray, uniform: np.ndarray, feat: np.ndarray, h: np.ndarray, up: np.ndarray
+                ) -> PieceStats:
+    """``up``: (H, W) bool, the surface at the pixel faces up."""
     n = int(pieces.max()) + 1
     area = np.bincount(pieces.ravel(), minlength=n)
+    up_share = np.bincount(pieces[up], minlength=n) / np.maximum(area, 1)
     color = np.zeros((n, 3), np.float32)
     low = np.full(n, np.nan)
     high = np.full(n, np.nan)
@@ -116,17 +120,18 @@ def piece_stats(pieces: np.ndarray, uniform: np.ndarray, feat: np.ndarray, h: np
         hv = hv[np.isfinite(hv)]
         if hv.size >= 10:
             low[k], high[k] = np.quantile(hv, [0.1, 0.9])
-    return PieceStats(uniform=uniform, area=area, color=color, low=low, high=high)
+    return PieceStats(uniform=uniform, area=area, color=color, low=low, high=high, up=up_share)
 
 
 def _stacked(st: PieceStats, a: int, b: int, tol_m: float, thick_m: float) -> bool:
-    """One piece rests on the other: its low points are about at or above the other's top, and its own top
-    rises at least ``thick_m`` above it (an object, not a lid or a top face of another colour)."""
+    """One piece rests on the other: its low points are about at or above the other's top, and it is an
+    object, not a lid or a top face of another colour: its own top rises at least ``thick_m`` above the
+    other's, or it shows mostly sides (a block half hidden under the one above it)."""
     if not (np.isfinite(st.low[a]) and np.isfinite(st.low[b])):
         return False  # a piece without depth (a shiny lid, dark plastic) is part of what it touches
 
     def on(u: int, v: int) -> bool:
-        return bool(st.low[u] >= st.high[v] - tol_m and st.high[u] >= st.high[v] + thick_m)
+        return bool(st.low[u] >= st.high[v] - tol_m and (st.high[u] >= st.high[v] + thick_m or st.up[u] < 0.25))
 
     return on(a, b) or on(b, a)
 

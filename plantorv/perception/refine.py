@@ -24,6 +24,7 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
+from plantorv.model.camera import CameraIntrinsics
 from plantorv.perception.segmenters.geometric_chroma import chromaticity
 
 _BINS = (12, 12, 8)
@@ -58,11 +59,40 @@ def _hist(b: np.ndarray) -> np.ndarray:
     return h / max(float(h.sum()), 1.0)
 
 
+def outlines(masks: list[np.ndarray], points: np.ndarray, heights_m: np.ndarray, normal: np.ndarray,
+             camera: CameraIntrinsics, max_lift_m: float = 0.06, max_points: int = 4000) -> list[np.ndarray]:
+    """Each object's outline: the convex hull (as a (H, W) bool mask) of its pixels and of where its
+    points meet the table (each dropped onto the plane and projected back into the image). Depth finds
+    an object only a centimetre or so above the table; the outline reaches down to the table, where the
+    lower part of a can or of a bowl's wall still is. A mask whose lowest points are more than
+    ``max_lift_m`` above the table does not stand on it, and keeps its own hull."""
+    hh, ww = heights_m.shape
+    n = np.asarray(normal, dtype=np.float32)
+    out: list[np.ndarray] = []
+    for m in masks:
+        ys, xs = np.nonzero(m)
+        pix = [np.stack([xs, ys], axis=1)]
+        hv = heights_m[ys, xs]
+        sel = np.isfinite(hv)
+        if sel.sum() >= 10 and float(np.percentile(hv[sel], 2)) <= max_lift_m:
+            idx = np.flatnonzero(sel)
+            idx = idx[:: max(1, idx.size // max_points)]
+            foot = points[ys[idx], xs[idx]] - heights_m[ys[idx], xs[idx], None] * n
+            uv = camera.project(foot)
+            uv = uv[np.isfinite(uv).all(axis=1)]
+            pix.append(np.clip(np.rint(uv), [0, 0], [ww - 1, hh - 1]))
+        hull = np.zeros((hh, ww), np.uint8)
+        cv2.fillConvexPoly(hull, cv2.convexHull(np.concatenate(pix).astype(np.int32)), 1)
+        out.append(hull.astype(bool))
+    return out
+
+
 def refine_masks(masks: list[np.ndarray], rgb: np.ndarray, table_px: np.ndarray, config: RefineConfig | None = None,
-                 feat: np.ndarray | None = None) -> list[np.ndarray]:
+                 feat: np.ndarray | None = None, hulls: list[np.ndarray] | None = None) -> list[np.ndarray]:
     """Fill and trim every mask from colour (see the module docstring); ``table_px``: (H, W) bool pixels
     known to be the table (points on the plane); ``feat``: the image's chromaticity features when
-    already computed. Masks stay disjoint: a pixel two masks would claim stays with its first owner."""
+    already computed; ``hulls``: each mask's outline (:func:`outlines`), by default its convex hull.
+    Masks stay disjoint: a pixel two masks would claim stays with its first owner."""
     cfg = config or RefineConfig()
     if not masks:
         return masks
@@ -72,6 +102,8 @@ def refine_masks(masks: list[np.ndarray], rgb: np.ndarray, table_px: np.ndarray,
     for i, m in enumerate(masks, start=1):
         taken[m] = i
     boxes = ndimage.find_objects(taken, max_label=len(masks))
+    if hulls is not None:  # the outline may reach beyond the mask's own box (down to the table)
+        boxes = [ndimage.find_objects(hl.astype(np.uint8))[0] if hl.any() else None for hl in hulls]
     side = min(hh, ww)
     band = max(1, round(side * cfg.trim_band_frac))
     ring_px = max(3, round(side * cfg.ring_frac))
@@ -89,8 +121,11 @@ def refine_masks(masks: list[np.ndarray], rgb: np.ndarray, table_px: np.ndarray,
         ys, xs = np.nonzero(win_m)
         if xs.size < 3:
             continue
-        hull = np.zeros(win_m.shape, np.uint8)
-        cv2.fillConvexPoly(hull, cv2.convexHull(np.stack([xs, ys], axis=1).astype(np.int32)), 1)
+        if hulls is not None:
+            hull = hulls[i - 1][y0:y1, x0:x1].astype(np.uint8)
+        else:
+            hull = np.zeros(win_m.shape, np.uint8)
+            cv2.fillConvexPoly(hull, cv2.convexHull(np.stack([xs, ys], axis=1).astype(np.int32)), 1)
         ring = (cv2.dilate(hull, disk) > 0) & (hull == 0) & table_px[y0:y1, x0:x1] & (win_t == 0)
         core = cv2.erode(win_m.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
         b = bins[y0:y1, x0:x1]

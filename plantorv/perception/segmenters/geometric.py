@@ -46,9 +46,11 @@ from plantorv.perception.base import BackendOptions, FrameContext, Segment
 from plantorv.perception.filters import FilterConfig
 from plantorv.perception.hollow import HollowConfig, is_hollow, measure_window, window
 from plantorv.perception.plane import fit_support_plane, heights, plane_basis
-from plantorv.perception.refine import refine_masks
+from plantorv.perception.refine import outlines, refine_masks
+from plantorv.perception.thin import thin_objects
 from plantorv.perception.segmenters.geometric_chroma import chroma_distance as _chroma_distance
 from plantorv.perception.segmenters.geometric_chroma import chromaticity as _chromaticity
+from plantorv.perception.segmenters.geometric_chroma import piece_distance
 from plantorv.perception.segmenters.geometric_instray import split_standing
 from plantorv.perception.segmenters.geometric_stacks import split_stacks
 from plantorv.perception.segmenters.geometric_texture import (
@@ -61,6 +63,7 @@ from plantorv.perception.segmenters.geometric_texture import (
     texture_share,
 )
 from plantorv.perception.surfaces import baseline_px, concave_creases, flying, surface
+from plantorv.perception.surfaces import depth_edges as find_depth_edges
 from plantorv.perception.segmenters.geometric_trays import absorb_rim_pieces, enclosed_regions
 
 log = get_logger("perception")
@@ -75,6 +78,7 @@ class GeometricConfig:
     # hand: at half resolution a pixel-based allowance doubles and two blocks 1.5 cm apart (a ~15 mm jump
     # where one hides the other's foot) would no longer be cut apart.
     depth_jump_rel: float = 6.0 / 1120.0
+    depth_jump_sigmas: float = 4.0  # plus this many noise σ(z) of the sensor (from the table's residuals)
     chroma_edge: float = 0.035  # chromaticity change per pixel (Sobel, normalised)
     intensity_edge: float = 0.55  # |Δ log intensity| per pixel: only very strong steps (white/black)
     min_area_frac: float = 4e-5  # final masks smaller than this fraction of the image are noise
@@ -149,7 +153,8 @@ class GeometricSegmenter:
             ctx.table.over_table(ctx.points_camera) if ctx.table is not None else valid)
         cand = (valid & over & (h > cfg.min_height_m)) | (~valid & not_table & _depth_field_of_view(valid))
 
-        depth_edges = _depth_edges(depth, cfg)
+        sigma = ctx.table.sigma(np.nan_to_num(depth)) if ctx.table is not None else np.full_like(depth, 0.0015)
+        depth_edges = find_depth_edges(depth, sigma, cfg.depth_jump_m, cfg.depth_jump_rel, cfg.depth_jump_sigmas)
         color_edges = _color_edges(chroma, cfg)
         breaks = _surface_edges(ctx, cand, cfg)
         edges = depth_edges | color_edges | breaks | ~valid
@@ -196,15 +201,45 @@ class GeometricSegmenter:
         labels = split_stacks(labels, h, ctx.points_camera, plane, kinds, fragment)
         labels = absorb_specks(labels, depth, ctx.frame.rig.color.fx, cfg.min_object_area_m2, cfg.alone_area_m2)
 
+        on_table = valid & over & (np.abs(h) < np.maximum(3.0 * sigma, 0.003))
         ids = [int(k) for k in np.unique(labels) if k > 0 and int((labels == k).sum()) >= min_area]
         masks = [labels == k for k in ids]
-        sigma = ctx.table.sigma(np.nan_to_num(depth)) if ctx.table is not None else np.float32(0.002)
-        on_table = valid & (np.abs(h) < np.maximum(3.0 * sigma, 0.003))
-        masks = refine_masks(masks, ctx.rgb, on_table, feat=chroma)
+        hulls = outlines(masks, ctx.points_camera, h, np.asarray(plane.normal), ctx.frame.rig.color)
+        for m in _thin(labels, hulls, chroma, h, on_table, valid & over, sigma, depth, ctx.frame.rig.color.fx,
+                       cfg.same_color_chroma):
+            # A thin object on its own: its outline is its own patch.
+            ids.append(int(labels.max()) + len(ids) + 1)
+            masks.append(m)
+            hulls.append(m)
+        masks = refine_masks(masks, ctx.rgb, on_table, feat=chroma, hulls=hulls)
         segs = [Segment(mask=m, score=1.0, kind_hint=kinds.get(k)) for k, m in zip(ids, masks, strict=True)
                 if int(m.sum()) >= min_area]
         log.info("geometric: %d segments (%d trays)", len(segs), sum(s.kind_hint == "tray" for s in segs))
         return segs
+
+
+def _thin(labels: np.ndarray, hulls: list[np.ndarray], feat: np.ndarray, h: np.ndarray, on_table: np.ndarray,
+          over: np.ndarray, sigma: np.ndarray, depth: np.ndarray, fx: float, same_color: float) -> list[np.ndarray]:
+    """Thin objects lying on the table (:mod:`plantorv.perception.thin`) that are objects of their own.
+    Colour inside an object's outline (``hulls``: a bowl's floor, the lower part of its wall) belongs to
+    that object; a patch touching an object, or of its colour close by, is part of it (refining its
+    outline adds it), and a patch of another colour right beside an object is its shadow or smeared edge."""
+    free = over.copy()
+    for hl in hulls:
+        free &= ~hl
+    found = thin_objects(feat, h, on_table, free, sigma, depth, fx)
+    ww = labels.shape[1]
+    disks = [cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * max(lo, round(ww / f)) + 1,) * 2)
+             for lo, f in ((3, 80), (6, 20))]
+    out: list[np.ndarray] = []
+    for m in found:
+        mu = m.astype(np.uint8)
+        near, close = ([int(k) for k in np.unique(labels[(cv2.dilate(mu, d) > 0) & ~m]) if k > 0] for d in disks)
+        colour = np.median(feat[m], axis=0)
+        alike = [k for k in close if piece_distance(colour, np.median(feat[labels == k], axis=0)) < same_color]
+        if not near and not alike:
+            out.append(m)
+    return out
 
 
 def _hollow_kinds(labels: np.ndarray, h: np.ndarray, ab: np.ndarray, kinds: dict[int, str]) -> None:
@@ -219,17 +254,6 @@ def _hollow_kinds(labels: np.ndarray, h: np.ndarray, ab: np.ndarray, kinds: dict
         win = window(sl, labels.shape)
         if is_hollow(measure_window(ab[win], h[win], valid[win], labels[win] == k, cfg), cfg):
             kinds[k] = "tray"
-
-
-def _depth_edges(depth: np.ndarray, cfg: GeometricConfig) -> np.ndarray:
-    """Pixels next to a depth jump larger than ``depth_jump_m + depth_jump_rel × depth``."""
-    z = np.where(np.isfinite(depth), depth, 0.0).astype(np.float32)
-    zmax = cv2.dilate(z, np.ones((3, 3), np.uint8))
-    big = np.where(z > 0, z, np.float32(1e3))
-    zmin = cv2.erode(big, np.ones((3, 3), np.uint8))
-    thr = np.float32(cfg.depth_jump_m) + np.float32(cfg.depth_jump_rel) * z
-    valid = z > 0
-    return valid & (((zmax - z) > thr) | ((z - zmin) > thr))
 
 
 def _up_facing(ctx: FrameContext, plane: Plane, cand: np.ndarray) -> np.ndarray:

@@ -1,0 +1,83 @@
+"""Surface segments of the ``geometric`` segmenter, and the specks too small to be objects.
+
+The surface segments are the candidates cut by depth jumps and surface edges (flying pixels, concave
+creases) alone, not by colour: print and texture cut a real object into many colour pieces, but its
+surface is one (:mod:`geometric_reconcile` uses them to merge the pieces).
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+from scipy import ndimage
+
+
+def surface_segments(cand: np.ndarray, core: np.ndarray, fragment: int) -> np.ndarray:
+    """Connected pieces of ``core`` (candidates minus surface discontinuities), fragments dropped, then
+    every candidate pixel joins the nearest piece of its own connected candidate region."""
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(core.astype(np.uint8), connectivity=4)
+    keep = np.zeros(n, dtype=bool)
+    keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= fragment
+    lab = np.where(keep[lab], lab, 0).astype(np.int32)
+    todo = cand & (lab == 0)
+    if not todo.any() or not (lab > 0).any():
+        return lab
+    _, pieces = cv2.connectedComponents(cand.astype(np.uint8), connectivity=8)
+    _, nearest = cv2.distanceTransformWithLabels((lab == 0).astype(np.uint8), cv2.DIST_L2, 3,
+                                                 labelType=cv2.DIST_LABEL_PIXEL)
+    seeds = lab > 0
+    lut_label = np.zeros(int(nearest.max()) + 1, dtype=np.int32)
+    lut_piece = np.zeros_like(lut_label)
+    lut_label[nearest[seeds]] = lab[seeds]
+    lut_piece[nearest[seeds]] = pieces[seeds]
+    idx = nearest[todo]
+    same = lut_piece[idx] == pieces[todo]
+    ys, xs = np.nonzero(todo)
+    lab[ys[same], xs[same]] = lut_label[idx[same]]
+    return lab
+
+
+def absorb_specks(labels: np.ndarray, depth: np.ndarray, fx: float, min_area_m2: float,
+                  alone_area_m2: float) -> np.ndarray:
+    """Labels whose visible surface (pixels × (z/fx)² at their median depth) is too small to be an object
+    of their own: one under ``min_area_m2`` joins the label it touches most (within the band of flying
+    pixels between touching objects, a 320th of the image width): a sliver left at an object's edge; one
+    touching nothing vanishes unless it shows ``alone_area_m2`` (a speck of smeared depth at the table's
+    far edge; an isolated object is seen whole, so a 3 cm block shows more)."""
+    n = int(labels.max()) + 1
+    if n <= 1:
+        return labels
+    lut = np.arange(n, dtype=np.int32)
+    slices = ndimage.find_objects(labels)
+    area = np.zeros(n)
+    for k, sl in enumerate(slices, start=1):
+        if sl is None:
+            continue
+        m = labels[sl] == k
+        z = depth[sl][m]
+        z = z[np.isfinite(z)]
+        zc = float(np.median(z)) if z.size else float(np.nanmedian(depth)) if np.isfinite(depth).any() else 1.0
+        area[k] = float(m.sum()) * (zc / fx) ** 2
+    small = [k for k in range(1, n) if slices[k - 1] is not None and area[k] < alone_area_m2]
+    if not small:
+        return labels
+    is_small = np.zeros(n, dtype=bool)
+    is_small[[k for k in small if area[k] < min_area_m2]] = True
+    reach = max(2, round(labels.shape[1] / 320))
+    disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * reach + 1, 2 * reach + 1))
+    hh, ww = labels.shape
+    for k in small:
+        sl = slices[k - 1]
+        assert sl is not None
+        y0, y1 = max(0, sl[0].start - reach), min(hh, sl[0].stop + reach)
+        x0, x1 = max(0, sl[1].start - reach), min(ww, sl[1].stop + reach)
+        win = labels[y0:y1, x0:x1]
+        ring = (cv2.dilate((win == k).astype(np.uint8), disk) > 0) & (win != k) & (win > 0)
+        near = win[ring]
+        if near.size:
+            if is_small[k]:
+                near = near[~is_small[near]]
+                lut[k] = int(np.bincount(near).argmax()) if near.size else 0
+        else:
+            lut[k] = 0
+    return lut[labels]

@@ -58,6 +58,23 @@ def _backend_options(model_dir: Path | None, endpoint: str | None, model: str | 
                           cache_dir=cache_dir, extra=extra, **kw)
 
 
+def parse_joints(text: str | None) -> tuple[float, ...] | None:
+    """``--joints`` (six comma-separated angles in radians, base to wrist 3) for the robot keep-out."""
+    if text is None:
+        return None
+    import math
+
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        q = tuple(float(p) for p in parts)
+    except ValueError:
+        q = ()
+    if len(q) != 6 or not all(math.isfinite(v) for v in q):
+        raise InputError(f"{text!r} is not six joint angles; give the UR3's joints in radians, base first, e.g. "
+                         "3.14,-1.7,1.7,-1.57,-1.57,0", field="--joints")
+    return q
+
+
 def _demo_frame(name: str) -> tuple[Any, list[str], str]:
     from plantorv.model.frame import RGBDFrame
     from plantorv.sim.render import render
@@ -93,12 +110,15 @@ def perceive(
     option: list[str] = typer.Option(None, "--option", help="Backend option KEY=VALUE (repeatable)."),
     output: Path = typer.Option(Path("scene.json"), "-o", "--output", help="Scene file to write."),
     overlay: Path = typer.Option(None, "--overlay", help="Overlay PNG (default: <output>_overlay.png)."),
+    joints: str = typer.Option(None, "--joints", help="The arm's six joint angles (rad): its links are kept out "
+                               "of the objects (needs T_base_camera in the rig)."),
 ) -> None:
     from plantorv import registry
     from plantorv.errors import EndpointError, PerceptionError
     from plantorv.perception.grounding import DEPTH_METHODS
 
     opts = _backend_options(model_dir, endpoint, model, api_key_env, timeout, concurrency, cache_dir, option or [])
+    q = parse_joints(joints)
     names = {"segmenter": segmenter, "annotator": annotator, "depth": depth_source}
     chosen = {k: v if v is not None else registry.default_name(k) for k, v in names.items()}
     for kind, name in chosen.items():
@@ -140,12 +160,13 @@ def perceive(
     from plantorv.io.images import write_rgb
     from plantorv.io.scenefile import save_scene
     from plantorv.perception.overlay import draw_overlay
+    from plantorv.perception.keepout import KeepOut
     from plantorv.perception.pipeline import perceive as run_pipeline
 
     try:
         scene = run_pipeline(frame, segmenter=chosen["segmenter"], annotator=chosen["annotator"],
                              depth_source=chosen["depth"], depth_method=depth_method, labels=label_list,
-                             options=opts, source=source)
+                             options=opts, source=source, keepout=KeepOut(joints_rad=q) if q is not None else None)
     except EndpointError:
         raise  # names the endpoint and what it answered; the input files are not the problem
     except PerceptionError as exc:

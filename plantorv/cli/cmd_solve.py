@@ -71,6 +71,8 @@ def solve(
     speed: float = typer.Option(None, "--speed", help="Tool speed, m/s."),
     scale: float = typer.Option(1.0, "--scale", help="Simulator camera resolution scale (1 = 1920x1080)."),
     slip: int = typer.Option(0, "--inject-grasp-failures", help="Simulator: make this many grasps slip."),
+    joints: str = typer.Option(None, "--joints", help="The arm's six joint angles (rad) in the first photo: its "
+                               "links are kept out of the objects (later photos use the robot's own)."),
 ) -> None:
     started = _process_age_s()
     t_enter = time.perf_counter()
@@ -80,6 +82,9 @@ def solve(
     opts, source_desc = _options(cfg, instruction, robot, execute, yes, planner, timeout, domain, segmenter,
                                  annotator, depth_source, depth_method, endpoint, model, api_key_env, model_dir,
                                  max_replans, speed, slip)
+    from plantorv.cli.cmd_perceive import parse_joints
+
+    opts.joints = parse_joints(joints)
     source = _source(demo_scene, scene_dir, frame, rgb, depth, rig or cfg.rig, after_rgb, after_depth,
                      labels or cfg.perception.labels, scale)
     _run(instruction, opts, source, out or (Path(cfg.run.out_dir) if cfg.run.out_dir else None),

@@ -11,28 +11,13 @@ import math
 import numpy as np
 
 from plantorv.execution.poses import matrix_to_rotvec
+from plantorv.geometry.ur3 import UR3_A, UR3_ALPHA, UR3_D, dh, forward
 
-# Universal Robots' published DH parameters for the UR3 (metres, radians).
-UR3_D = (0.1519, 0.0, 0.0, 0.11235, 0.08535, 0.0819)
-UR3_A = (0.0, -0.24365, -0.21325, 0.0, 0.0, 0.0)
-UR3_ALPHA = (math.pi / 2, 0.0, 0.0, math.pi / 2, -math.pi / 2, 0.0)
+__all__ = ["UR3_A", "UR3_ALPHA", "UR3_D", "UR3_HOME_Q", "forward", "inverse", "jacobian"]
+
 # An elbow-up, tool-down configuration with the tool over +x (the table in front of the robot).
 UR3_HOME_Q = (math.pi, -1.7, 1.7, -1.5708, -1.5708, 0.0)
-
-
-def _dh(theta: float, d: float, a: float, alpha: float) -> np.ndarray:
-    ct, st, ca, sa = math.cos(theta), math.sin(theta), math.cos(alpha), math.sin(alpha)
-    return np.array(
-        [[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st], [0.0, sa, ca, d], [0.0, 0.0, 0.0, 1.0]]
-    )
-
-
-def forward(q: np.ndarray | tuple[float, ...], T_flange_tcp: np.ndarray | None = None) -> np.ndarray:  # noqa: N803
-    """4×4 ``T_base_flange`` (or ``T_base_tcp`` when the tool offset is given) for joint angles ``q``."""
-    t = np.eye(4)
-    for i in range(6):
-        t = t @ _dh(float(q[i]), UR3_D[i], UR3_A[i], UR3_ALPHA[i])
-    return t @ T_flange_tcp if T_flange_tcp is not None else t
+_dh = dh
 
 
 def _error(t: np.ndarray, target: np.ndarray) -> np.ndarray:

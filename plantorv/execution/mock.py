@@ -19,7 +19,10 @@ import numpy as np
 
 from plantorv.errors import ConfigError
 from plantorv.execution.gripper import width_to_pos
-from plantorv.execution.primitives import MotionConfig, home_pose
+from plantorv.execution import kinematics
+from plantorv.execution.kinematics import UR3_HOME_Q
+from plantorv.execution.poses import rotvec_to_matrix
+from plantorv.execution.primitives import ROBOTIQ_2F85_TCP_OFFSET_M, MotionConfig, home_pose
 from plantorv.execution.safety import SafetyLimits
 from plantorv.execution.ur3 import UR3Robot
 
@@ -59,6 +62,7 @@ class FakeController:
     silent_address: tuple[str, int] | None = None
     now: float = 0.0
     tcp: np.ndarray = field(default_factory=lambda: np.array(home_pose(MotionConfig()).ur()))
+    _q: np.ndarray = field(default_factory=lambda: np.array(UR3_HOME_Q))
     calls: list[tuple[str, tuple[Any, ...]]] = field(default_factory=list)
     moves: int = 0
     connected: bool = True
@@ -90,6 +94,19 @@ class FakeController:
             self.protective_stop, self._motion = True, None
         elif s >= 1.0:
             self._end_motion()
+
+    def joints(self) -> np.ndarray:
+        """Joint angles for the current tool pose (the mock moves the tool; its joints follow by IK, seeded
+        from the last solution, as the real arm's would for a small move)."""
+        t = np.eye(4)
+        t[:3, :3] = rotvec_to_matrix(self.tcp[3:6])
+        t[:3, 3] = self.tcp[:3]
+        tool = np.eye(4)
+        tool[2, 3] = ROBOTIQ_2F85_TCP_OFFSET_M
+        q = kinematics.inverse(t, self._q, tool)
+        if q is not None:
+            self._q = q
+        return self._q
 
     def _end_motion(self) -> None:
         self._motion = None
@@ -172,6 +189,10 @@ def fake_rtde_modules(ctl: FakeController) -> tuple[Any, Any]:
         def getActualTCPPose(self) -> list[float]:  # noqa: N802
             ctl.update()
             return [float(v) for v in ctl.tcp]
+
+        def getActualQ(self) -> list[float]:  # noqa: N802
+            ctl.update()
+            return [float(v) for v in ctl.joints()]
 
         def getRobotMode(self) -> int:  # noqa: N802
             return 7

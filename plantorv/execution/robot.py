@@ -120,6 +120,12 @@ class Robot(ABC):
         self._require()
         return self._gripper_state()
 
+    def joint_positions(self) -> tuple[float, ...] | None:
+        """The arm's joint angles (radians, base to wrist 3), or None when the backend does not know them;
+        perception keeps the arm's links out of the objects it sees with them."""
+        self._require()
+        return self._joint_positions()
+
     def tcp_pose(self) -> TcpPose:
         """The tool pose in the plan's frame."""
         self._require()
@@ -163,3 +169,6 @@ class Robot(ABC):
 
     @abstractmethod
     def _tcp_pose(self) -> TcpPose: ...
+
+    def _joint_positions(self) -> tuple[float, ...] | None:
+        return None

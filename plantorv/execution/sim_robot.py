@@ -125,6 +125,9 @@ class SimRobot(Robot):
                 self._finish_grip()
 
     # -- motion -------------------------------------------------------------------------------------
+    def _joint_positions(self) -> tuple[float, ...] | None:
+        return tuple(float(v) for v in self._q)
+
     def _tcp_matrix(self) -> np.ndarray:
         """T_base_tcp of the arm (its own base frame)."""
         return kinematics.forward(self._q, self._tool)

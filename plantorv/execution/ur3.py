@@ -245,6 +245,11 @@ class UR3Robot(Robot):
             values = list(self.rcv.getActualTCPPose())
         return TcpPose(T_base_tcp_ur=tuple(float(v) for v in values))  # type: ignore[arg-type]
 
+    def _joint_positions(self) -> tuple[float, ...] | None:
+        with self._lock:
+            values = list(self.rcv.getActualQ())
+        return tuple(float(v) for v in values) if len(values) == 6 else None
+
     # -- gripper ------------------------------------------------------------------------------------
     def _gripper_move(self, width_m: float, speed: float, force: float) -> None:
         assert self.gripper is not None

@@ -22,9 +22,10 @@ from plantorv.model.frame import RGBDFrame
 from plantorv.model.mask import RLEMask
 from plantorv.model.scene import ImageSize, ObjectAttributes, Plane, Provenance, Scene, SceneObject
 from plantorv.perception.base import Annotation, BackendOptions, FrameContext, Segment
-from plantorv.perception.filters import FilterConfig, apply_filters, robot_base_pixels
+from plantorv.perception.filters import FilterConfig, apply_filters
 from plantorv.perception.grounding import DEPTH_METHODS, Grounded, ground
 from plantorv.perception.hollow import mark_hollow
+from plantorv.perception.keepout import KeepOut, keepout_pixels
 from plantorv.perception.plane import fit_support_plane, heights
 from plantorv.perception.registration import deproject_image
 from plantorv.perception.surfaces import surface
@@ -71,8 +72,12 @@ def perceive(
     options: BackendOptions | None = None,
     filters: FilterConfig | None = None,
     source: str | None = None,
+    keepout: KeepOut | None = None,
 ) -> Scene:
-    """Run the pipeline on ``frame``; ``source`` names the input in the provenance (files, ``sim:...``)."""
+    """Run the pipeline on ``frame``; ``source`` names the input in the provenance (files, ``sim:...``).
+    ``keepout``: the robot's keep-out (:mod:`plantorv.perception.keepout`; with the arm's joint angles
+    when the robot backend gives them), by default its base alone; it applies when the rig knows
+    ``T_base_camera``."""
     if depth_method not in DEPTH_METHODS:
         raise PerceptionError(f"unknown depth method {depth_method!r}; choose one of {', '.join(DEPTH_METHODS)}")
     opts = options or BackendOptions()
@@ -102,12 +107,17 @@ def perceive(
             srf = surface(ctx.points_camera, frame.rig.color.fx, float(np.nanmedian(depth_m)))
             table = fit_table(ctx.points_camera, frame.rig.T_base_camera, srf=srf)
             plane = table.plane
+            cfg = filters or getattr(seg_b, "default_filters", None) or FilterConfig()
+            robot = None
+            if cfg.robot_base_radius_m is not None:
+                ko = keepout or KeepOut(base_radius_m=cfg.robot_base_radius_m)
+                robot = keepout_pixels(ctx.points_camera, frame.rig.T_base_camera, ko)
             over = table.over_table(ctx.points_camera)
+            if robot is not None:
+                over &= ~robot  # the arm and its base are no object's
             ctx = FrameContext(frame=frame, depth_m=depth_m, points_camera=ctx.points_camera, labels=label_t,
                                support_plane=plane, table=table, over_table=over, surface=srf)
             segments = list(seg_b.segment(ctx))
-            cfg = filters or getattr(seg_b, "default_filters", None) or FilterConfig()
-            robot = robot_base_pixels(ctx.points_camera, frame.rig.T_base_camera, cfg.robot_base_radius_m)
             h = heights(ctx.points_camera, plane)
             kept, _dropped = apply_filters(segments, cfg, h, robot, over)
             kept = mark_hollow(ctx, kept, h)

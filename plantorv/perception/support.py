@@ -53,10 +53,10 @@ def unsupported(masks: Sequence[np.ndarray], heights_m: np.ndarray, max_lift_m: 
         for j in range(i + 1, n):
             if (grown[i] & masks[j]).any():
                 touch[i, j] = touch[j, i] = True
-    frontier = list(np.flatnonzero(grounded))
+    frontier = [int(i) for i in np.flatnonzero(grounded)]
     while frontier:
-        i = frontier.pop()
-        for j in np.flatnonzero(touch[i] & ~grounded):
-            grounded[j] = True
-            frontier.append(int(j))
+        u = frontier.pop()
+        for v in np.flatnonzero(touch[u] & ~grounded):
+            grounded[v] = True
+            frontier.append(int(v))
     return [(int(i), float(lift[i])) for i in np.flatnonzero(~grounded)]

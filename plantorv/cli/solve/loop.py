@@ -39,6 +39,7 @@ class SolveOptions:
     arms: int | None = None
     robot: str = "sim"
     execute: bool = False  # real robots only move with this
+    joints: tuple[float, ...] | None = None  # the arm's joint angles, for perception's keep-out (the robot's once it ran)
     confirm: Callable[[str], bool] | None = None  # asked before a real robot moves; None = no terminal
     speed: float = 0.1
     accel: float = 0.5
@@ -69,11 +70,13 @@ def _quiet(step: str, message: str, ok: bool = True) -> None:
 
 
 def perceive_capture(cap: Capture, opts: SolveOptions) -> Scene:
+    from plantorv.perception.keepout import KeepOut
     from plantorv.perception.pipeline import perceive
 
     return perceive(
         cap.frame, segmenter=opts.segmenter, annotator=opts.annotator, depth_source=opts.depth_source,
         depth_method=opts.depth_method, labels=cap.labels, options=opts.backend_options, source=cap.source,
+        keepout=KeepOut(joints_rad=opts.joints) if opts.joints is not None else None,
     )
 
 
@@ -279,6 +282,15 @@ def run_solve(opts: SolveOptions, run: RunFolder, source: FrameSource, progress:
         replans += 1
 
 
+def _joints_of(robot: Any) -> tuple[float, ...] | None:
+    try:
+        q = robot.joint_positions()
+    except PlantorvError as exc:  # a robot that cannot say leaves the keep-out to its base
+        log.info("joint angles of %s: %s", robot, exc)
+        return None
+    return tuple(q) if q is not None else None
+
+
 def _execute(run: RunFolder, plan: Any, scene: Scene, opts: SolveOptions, source: FrameSource) -> Any:
     from plantorv.execution.runner import execute_plan
 
@@ -290,6 +302,8 @@ def _execute(run: RunFolder, plan: Any, scene: Scene, opts: SolveOptions, source
         finally:
             # Injected faults are for the whole run, not per attempt: carry over what is left.
             opts.slip_grasps = sum(int(getattr(b, "slip_grasps", 0)) for b in bots.values()) if opts.robot == "sim" else 0
+            if len(bots) == 1:  # where the arm stopped: the next photo's keep-out
+                opts.joints = _joints_of(next(iter(bots.values()))) or opts.joints
             for b in bots.values():
                 try:
                     b.close()

@@ -107,25 +107,25 @@ def _min_cut(cap: np.ndarray, src: int, dst: int) -> tuple[float, np.ndarray]:
     capacity matrix); returns the cut's value and the nodes on the source side."""
     n = cap.shape[0]
     res = cap.astype(np.float64).copy()
-    flow = 0.0
+    flow: float = 0.0
     while True:
         parent = np.full(n, -1)
         parent[src] = src
         queue = [src]
         while queue and parent[dst] < 0:
             u = queue.pop(0)
-            for v in np.flatnonzero((res[u] > 0) & (parent < 0)):
-                parent[v] = u
-                queue.append(int(v))
+            for nb in np.flatnonzero((res[u] > 0) & (parent < 0)):
+                parent[nb] = u
+                queue.append(int(nb))
         if parent[dst] < 0:
             return flow, parent >= 0
         path = [dst]
         while path[-1] != src:
             path.append(int(parent[path[-1]]))
-        bottleneck = min(res[parent[v], v] for v in path[:-1])
-        for v in path[:-1]:
-            res[parent[v], v] -= bottleneck
-            res[v, parent[v]] += bottleneck
+        bottleneck = float(min(res[parent[w], w] for w in path[:-1]))
+        for w in path[:-1]:
+            res[parent[w], w] -= bottleneck
+            res[w, parent[w]] += bottleneck
         flow += bottleneck
 
 

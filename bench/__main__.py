@@ -22,7 +22,12 @@ def main() -> int:
     ap = argparse.ArgumentParser(prog="bench")
     ap.add_argument("--quick", action="store_true", help="smaller sizes, fewer repeats")
     ap.add_argument("--only", default=None, help="run only bench_<ONLY>")
+    ap.add_argument("--real-frames", default=None, help="labelled real-frames folder (index.json) for bench_realframes")
     args = ap.parse_args()
+    if args.real_frames:
+        import os
+
+        os.environ["PLANTORV_REAL_FRAMES"] = args.real_frames
     here = Path(__file__).parent
     rows: list[Row] = []
     failed = 0
@@ -32,6 +37,7 @@ def main() -> int:
         if args.only and info.name != f"bench_{args.only}":
             continue
         try:
+            print(f"bench: {info.name} ...", file=sys.stderr, flush=True)
             mod = importlib.import_module(f"bench.{info.name}")
             rows.extend(mod.run(quick=args.quick))
         except Exception:  # a broken benchmark must not hide the others

@@ -106,9 +106,11 @@ def _recall_of_labels(pix: np.ndarray, truth: object, shape: tuple[int, int]) ->
 def run(quick: bool) -> list[Row]:
     import cv2
 
+    from plantorv.perception.base import FrameContext
     from plantorv.perception.grounding import ground
     from plantorv.perception.pipeline import make_context, perceive
-    from plantorv.perception.plane import fit_support_plane
+    from plantorv.perception.surfaces import surface
+    from plantorv.perception.table import fit_table
     from plantorv.perception.registration import register_depth, register_frame
     from plantorv.perception.segmenters.geometric import GeometricSegmenter
     from plantorv.perception.simcheck import render_demo, score
@@ -136,9 +138,13 @@ def run(quick: bool) -> list[Row]:
     seg = GeometricSegmenter()
 
     def geometric() -> None:
+        # As the pipeline does it: surface normals, the table and its prism, segmenter, grounding.
         ctx = make_context(frame, reg.depth_m, None)
-        plane = fit_support_plane(ctx.points_camera)
-        ctx = make_context(frame, reg.depth_m, None, plane)
+        srf = surface(ctx.points_camera, rig.color.fx, float(np.nanmedian(reg.depth_m)))
+        table = fit_table(ctx.points_camera, rig.T_base_camera, srf=srf)
+        ctx = FrameContext(frame=frame, depth_m=reg.depth_m, points_camera=ctx.points_camera,
+                           support_plane=table.plane, table=table, over_table=table.over_table(ctx.points_camera),
+                           surface=srf)
         ground(ctx, seg.segment(ctx))
 
     ours_seg = timeit(geometric, repeat=2 if quick else 3)
@@ -160,7 +166,7 @@ def run(quick: bool) -> list[Row]:
             else:
                 peer_note = f"peer failed: {res.stderr.strip().splitlines()[-1] if res.stderr else res.returncode}"
     rows.append(Row("perception", "geometric segmentation + grounding, 1920x1080 'trays'", ours_seg,
-                    "Open3D plane RANSAC + DBSCAN", peer_s, f"ours recall {rec:.0%}; {peer_note}; target <= 0.2x"))
+                    "Open3D plane RANSAC + DBSCAN", peer_s, f"ours recall {rec:.0%}; {peer_note}; targets <= 0.2x, <= 2.0 s"))
 
     px: list[float] = []
     dz: list[float] = []

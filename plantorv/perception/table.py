@@ -47,6 +47,7 @@ class TableConfig:
     cell_m: float = 0.01
     close_m: float = 0.08
     margin_m: float = 0.012
+    min_wall_fraction: float = 0.03  # of the in-range points, for another plane to be a wall
     max_extent_m: float = 6.0  # the raster covers at most this square around the table's centre
     plane: PlaneFitConfig = field(default_factory=PlaneFitConfig)
 
@@ -64,6 +65,9 @@ class TableModel:
     margin_m: float
     hull_ab: np.ndarray  # (K, 2) convex hull in plane coordinates
     inlier_fraction: float
+    # Walls: other large planes that stand at or beyond the table's edge, (unit normal, d) each; their
+    # points are scenery even where noise projects them just inside the extent.
+    walls: tuple[tuple[tuple[float, float, float], float], ...] = ()
 
     def sigma(self, z: np.ndarray) -> np.ndarray:
         """Depth noise (m) at camera depth ``z`` (m)."""
@@ -84,8 +88,12 @@ class TableModel:
         ok = finite & (row >= 0) & (row < rows) & (col >= 0) & (col < cols)
         dist = np.zeros(ok.shape, dtype=np.float32)
         dist[ok] = self.edge_dist[row[ok], col[ok]]
-        need = np.float32(self.margin_m) + 3.0 * self.sigma(np.nan_to_num(points[..., 2]))
-        return np.asarray(ok & (dist > need))
+        sig = self.sigma(np.nan_to_num(points[..., 2]))
+        inside = ok & (dist > np.float32(self.margin_m) + 3.0 * sig)
+        for n, d in self.walls:
+            with np.errstate(invalid="ignore"):
+                inside &= ~(np.abs(points @ np.asarray(n, np.float32) + np.float32(d)) < np.float32(0.005) + 3.0 * sig)
+        return np.asarray(inside)
 
 
 def _candidates(points: np.ndarray, cfg: TableConfig) -> tuple[np.ndarray, list[tuple[np.ndarray, float, float]]]:
@@ -183,6 +191,29 @@ def _table_points(points: np.ndarray, n: np.ndarray, d: float, sigma_1m: float, 
     return pts
 
 
+def _walls(planes: list[tuple[np.ndarray, float, float]], table: tuple[np.ndarray, float], pts: np.ndarray,
+           basis: np.ndarray, origin: tuple[float, float], dist: np.ndarray, cfg: TableConfig
+           ) -> tuple[tuple[tuple[float, float, float], float], ...]:
+    """The planes besides the table that are walls: steep to it (over 45°), holding ``min_wall_fraction``
+    of the points, and standing at or beyond the table's edge (most of their points project within
+    ``margin_m`` of it or outside). A box's face stands on the table, well inside its edge."""
+    out: list[tuple[tuple[float, float, float], float]] = []
+    tn = table[0]
+    rows, cols = dist.shape
+    for n, d, share in planes:
+        if share < cfg.min_wall_fraction or abs(float(n @ tn)) > math.cos(math.radians(45.0)):
+            continue  # too small, or level with the table (the table itself, the floor, a shelf)
+        inl = pts[np.abs(pts @ n + np.float32(d)) < cfg.plane.inlier_m]
+        ab = inl @ basis[:2].T
+        ij = np.floor((ab - np.asarray(origin)) / cfg.cell_m).astype(np.int64)
+        ok = (ij[:, 0] >= 0) & (ij[:, 0] < cols) & (ij[:, 1] >= 0) & (ij[:, 1] < rows)
+        edge = np.zeros(ab.shape[0], dtype=np.float32)
+        edge[ok] = dist[ij[ok, 1], ij[ok, 0]]
+        if inl.shape[0] and float(np.mean(edge <= 2 * cfg.margin_m)) >= 0.5:
+            out.append(((float(n[0]), float(n[1]), float(n[2])), float(d)))
+    return tuple(out)
+
+
 def fit_table(points: np.ndarray, t_base_camera: Transform | None = None, config: TableConfig | None = None,
               srf: Surface | None = None) -> TableModel:
     """The table under the objects in (H, W, 3) camera points (NaN invalid); a clear error when none.
@@ -223,7 +254,9 @@ def fit_table(points: np.ndarray, t_base_camera: Transform | None = None, config
     sigma = _noise(h[band], pts[band, 2], cfg)
     ab = _table_points(grid_pts, n, d, sigma, grid_nrm) @ basis[:2].T
     origin, dist, hull = _extent(ab, cfg)
+    walls = _walls(planes, (n, d), pts, basis, origin, dist, cfg)
     log.info("table: n=%s d=%.3f, %.0f%% of in-range points, sigma(1 m)=%.1f mm, hull %d vertices",
              np.round(n, 3), d, 100 * frac, 1000 * sigma, hull.shape[0])
     return TableModel(plane=plane, sigma_1m_m=sigma, basis=basis.astype(np.float32), origin_ab=origin,
-                      cell_m=cfg.cell_m, edge_dist=dist, margin_m=cfg.margin_m, hull_ab=hull, inlier_fraction=float(frac))
+                      cell_m=cfg.cell_m, edge_dist=dist, margin_m=cfg.margin_m, hull_ab=hull, inlier_fraction=float(frac),
+                      walls=walls)

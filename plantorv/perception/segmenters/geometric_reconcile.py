@@ -39,7 +39,7 @@ class PieceStats:
     uniform: np.ndarray  # bool: interior nearly free of colour edges
     area: np.ndarray  # pixels
     color: np.ndarray  # (n, 3) median chromaticity features
-    low: np.ndarray  # 10th percentile of height above the table (NaN: too few points)
+    low: np.ndarray  # 25th percentile of height above the table (NaN: too few points): robust to smeared edges
     high: np.ndarray  # 90th percentile
     up: np.ndarray  # share of its points whose surface faces up (a top face rather than a side)
 
@@ -61,7 +61,7 @@ def piece_stats(pieces: np.ndarray, uniform: np.ndarray, feat: np.ndarray, h: np
         hv = h[sl][m]
         hv = hv[np.isfinite(hv)]
         if hv.size >= 10:
-            low[k], high[k] = np.quantile(hv, [0.1, 0.9])
+            low[k], high[k] = np.quantile(hv, [0.25, 0.9])
     return PieceStats(uniform=uniform, area=area, color=color, low=low, high=high, up=up_share)
 
 

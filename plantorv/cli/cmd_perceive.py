@@ -159,8 +159,8 @@ def perceive(
 
     from plantorv.io.images import write_rgb
     from plantorv.io.scenefile import save_scene
-    from plantorv.perception.overlay import draw_overlay
     from plantorv.perception.keepout import KeepOut
+    from plantorv.perception.overlay import draw_overlay
     from plantorv.perception.pipeline import perceive as run_pipeline
 
     try:

@@ -18,8 +18,8 @@ from typing import Any
 import numpy as np
 
 from plantorv.errors import ConfigError
-from plantorv.execution.gripper import width_to_pos
 from plantorv.execution import kinematics
+from plantorv.execution.gripper import width_to_pos
 from plantorv.execution.kinematics import UR3_HOME_Q
 from plantorv.execution.poses import rotvec_to_matrix
 from plantorv.execution.primitives import ROBOTIQ_2F85_TCP_OFFSET_M, MotionConfig, home_pose

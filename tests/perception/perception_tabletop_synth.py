@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
-
 from perception_core_synth import look_at
+
 from plantorv.model.camera import CameraIntrinsics
 from plantorv.model.frame import RGBDFrame
 from plantorv.model.rig import RGBDRig

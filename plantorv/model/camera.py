@@ -54,6 +54,12 @@ class CameraIntrinsics(Frozen):
 
     @model_validator(mode="after")
     def _coefficients_fit_model(self) -> CameraIntrinsics:
+        if not (0.0 <= self.cx <= self.width and 0.0 <= self.cy <= self.height):
+            # Intrinsics of another resolution (a 1920-wide calibration on a 640-wide image) put it outside.
+            raise ValueError(
+                f"principal point ({self.cx:g}, {self.cy:g}) lies outside the {self.width}x{self.height} image; "
+                "the intrinsics are for another resolution: scale fx, fy, cx, cy with the image"
+            )
         n = _N_COEFFS[self.distortion_model]
         if len(self.distortion) > 8 or (self.distortion_model == "none" and any(self.distortion)):
             raise ValueError(

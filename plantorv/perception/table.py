@@ -48,6 +48,7 @@ class TableConfig:
     close_m: float = 0.08
     margin_m: float = 0.012
     min_wall_fraction: float = 0.03  # of the in-range points, for another plane to be a wall
+    min_flatness: float = 0.7  # share of the near inliers in the inner half of the band (real tables: >0.9)
     max_extent_m: float = 6.0  # the raster covers at most this square around the table's centre
     plane: PlaneFitConfig = field(default_factory=PlaneFitConfig)
 
@@ -125,6 +126,22 @@ def _acceptable(n: np.ndarray, d: float, pts: np.ndarray, t_base_camera: Transfo
     if facing < cfg.facing_min_cos:
         return f"seen edge-on (|cos| {facing:.2f} < {cfg.facing_min_cos})"
     return ""
+
+
+def _check_flat(h: np.ndarray, z: np.ndarray, band: np.ndarray, cfg: TableConfig) -> None:
+    """A table is flat to within the sensor's noise: of its near points (nearer than their median) in
+    the inlier band, most lie in its inner half (a Gaussian of a few mm; points strewn through the band
+    say it is no plane at all: a cluttered scene with no table, or depth in the wrong units)."""
+    near = band & (z <= np.median(z[band]))
+    if int(near.sum()) < 100:
+        return
+    flat = float(np.mean(np.abs(h[near]) < 0.5 * cfg.plane.inlier_m))
+    if flat < cfg.min_flatness:
+        raise PerceptionError(
+            f"no flat table in view: the best plane's points scatter through its ±{1000 * cfg.plane.inlier_m:.0f} mm "
+            f"band ({flat:.0%} in the inner half, a table gives over {cfg.min_flatness:.0%}); point the camera at the "
+            "table, or check the depth image and its units"
+        )
 
 
 def _noise(h: np.ndarray, z: np.ndarray, cfg: TableConfig) -> float:
@@ -251,6 +268,7 @@ def fit_table(points: np.ndarray, t_base_camera: Transform | None = None, config
     basis = plane_basis(plane)
     h = pts @ n.astype(np.float32) + np.float32(d)
     band = np.abs(h) < cfg.plane.inlier_m
+    _check_flat(h, pts[:, 2], band, cfg)
     sigma = _noise(h[band], pts[band, 2], cfg)
     ab = _table_points(grid_pts, n, d, sigma, grid_nrm) @ basis[:2].T
     origin, dist, hull = _extent(ab, cfg)

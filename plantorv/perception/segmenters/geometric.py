@@ -59,7 +59,8 @@ log = get_logger("perception")
 
 @dataclass(frozen=True, slots=True)
 class GeometricConfig:
-    min_height_m: float = 0.012  # above the table noise band and a tray floor (5 mm + noise)
+    min_height_m: float = 0.012  # above the table noise band and a tray floor (5 mm + noise) ...
+    min_height_sigmas: float = 4.0  # ... and four noise σ(z) of the sensor
     table_chroma: float = 0.05  # colour distance from the table for a no-depth pixel to be a candidate
     depth_jump_m: float = 0.008  # plus `depth_jump_rel` × depth
     # 6 pixel footprints of a 1080p colour camera (fx ≈ 1120). Metric rather than in pixels of the image at
@@ -135,10 +136,11 @@ class GeometricSegmenter:
         not_table = _chroma_distance(chroma, ref) > cfg.table_chroma
         over = ctx.over_table if ctx.over_table is not None else (
             ctx.table.over_table(ctx.points_camera) if ctx.table is not None else valid)
-        cand = (valid & over & (h > cfg.min_height_m)) | (~valid & not_table & depth_field_of_view(valid))
+        sigma = ctx.table.sigma(np.nan_to_num(depth)) if ctx.table is not None else np.full_like(depth, 0.0015)
+        raised = valid & (h > np.maximum(np.float32(cfg.min_height_m), np.float32(cfg.min_height_sigmas) * sigma))
+        cand = (raised & over) | (~valid & not_table & depth_field_of_view(valid))
         srf = _surface(ctx, cand, cfg)
 
-        sigma = ctx.table.sigma(np.nan_to_num(depth)) if ctx.table is not None else np.full_like(depth, 0.0015)
         jumps = find_depth_edges(depth, sigma, cfg.depth_jump_m, cfg.depth_jump_rel, cfg.depth_jump_sigmas)
         color_edges = color_edges_of(chroma, cfg)
         breaks = srf.full(flying(srf.points, srf.normals, cfg.flying_angle_deg)
@@ -146,7 +148,7 @@ class GeometricSegmenter:
         min_area = max(4, int(cfg.min_area_frac * hh * ww))
         fragment = max(min_area, int(cfg.fragment_frac * hh * ww))
         dark = chroma[..., 2] < cfg.dark_intensity * float(ref[2])
-        labels = colour_pieces(cand, valid, valid & (h > cfg.min_height_m), depth, chroma,
+        labels = colour_pieces(cand, valid, raised, depth, chroma,
                                jumps | color_edges | breaks | ~valid, jumps | breaks, dark, fragment, cfg)
         labels = self._reconciled(labels, cand & valid, jumps | breaks, color_edges, chroma, h, depth, plane, srf,
                                   fragment)

@@ -4,8 +4,9 @@
    after another, each on the points the previous ones left. The support plane is the one that
    * with ``T_base_camera``: is horizontal in the robot base frame (within ``horizontal_tol_deg``);
    * without it: faces the camera (a table seen from above, not a wall seen edge-on);
-   and has the most inliers inside the working range ``range_m`` (the floor behind the table lies
-   beyond it, or is a smaller plane there).
+   and has the most inliers inside the working range ``range_m``; of parallel planes the nearest one
+   holding ``table_over_floor`` of the biggest's inliers wins (a table stands above the floor, which may
+   show more points past a small table).
 2. **Noise.** The table's residuals give the sensor's depth noise, modelled as σ(z) = ``sigma_1m`` · z²
    (time-of-flight and stereo both grow about so); depth edges and height bands scale with it.
 3. **Extent.** Inliers are projected into the plane, rasterised at ``cell_m``, closed over gaps up to
@@ -48,6 +49,7 @@ class TableConfig:
     close_m: float = 0.08
     margin_m: float = 0.012
     min_wall_fraction: float = 0.03  # of the in-range points, for another plane to be a wall
+    table_over_floor: float = 0.3  # a nearer parallel plane with this share of the biggest's is the table
     min_flatness: float = 0.7  # share of the near inliers in the inner half of the band (real tables: >0.9)
     max_extent_m: float = 6.0  # the raster covers at most this square around the table's centre
     plane: PlaneFitConfig = field(default_factory=PlaneFitConfig)
@@ -249,7 +251,7 @@ def fit_table(points: np.ndarray, t_base_camera: Transform | None = None, config
         grid_pts, grid_nrm = p, None
     pts, planes = _candidates(grid_pts, cfg)
     reasons: list[str] = []
-    best: tuple[np.ndarray, float, float] | None = None
+    ok: list[tuple[np.ndarray, float, float]] = []
     for n, d, share in planes:
         if share < cfg.min_plane_fraction:
             reasons.append(f"a plane with {share:.0%} of the points is too small")
@@ -258,8 +260,14 @@ def fit_table(points: np.ndarray, t_base_camera: Transform | None = None, config
         if why:
             reasons.append(f"a plane with {share:.0%} of the points is {why}")
             continue
-        if best is None or share > best[2]:
-            best = (n, d, share)
+        ok.append((n, d, share))
+    best = max(ok, key=lambda p: p[2]) if ok else None
+    if best is not None:
+        # A table stands above the floor: of parallel planes, the one nearer the camera (smaller d) is the
+        # table when it holds a fair share of what the biggest holds (the floor seen past a small table).
+        level = [p for p in ok if abs(float(p[0] @ best[0])) > math.cos(math.radians(10.0))
+                 and p[2] >= cfg.table_over_floor * best[2]]
+        best = min(level, key=lambda p: p[1])
     if best is None:
         detail = "; ".join(reasons) if reasons else "no plane found"
         raise PerceptionError(f"no table plane in view ({detail}); point the camera at the table")

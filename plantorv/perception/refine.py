@@ -127,7 +127,9 @@ def refine_masks(masks: list[np.ndarray], rgb: np.ndarray, table_px: np.ndarray,
             hull = np.zeros(win_m.shape, np.uint8)
             cv2.fillConvexPoly(hull, cv2.convexHull(np.stack([xs, ys], axis=1).astype(np.int32)), 1)
         ring = (cv2.dilate(hull, disk) > 0) & (hull == 0) & table_px[y0:y1, x0:x1] & (win_t == 0)
-        core = cv2.erode(win_m.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
+        # The object's colours from its inside, away from the outline a stereo sensor fattens.
+        inner = cv2.erode(win_m.astype(np.uint8), inner_k) > 0
+        core = inner if int(inner.sum()) >= cfg.min_samples else cv2.erode(win_m.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
         b = bins[y0:y1, x0:x1]
         if int(ring.sum()) < cfg.min_samples or int(core.sum()) < cfg.min_samples:
             continue
@@ -136,7 +138,6 @@ def refine_masks(masks: list[np.ndarray], rgb: np.ndarray, table_px: np.ndarray,
         p = post[b]
         win_o = owner[y0:y1, x0:x1]
         new = win_m | ((hull > 0) & (win_o == 0) & (p > cfg.fill_above))
-        inner = cv2.erode(win_m.astype(np.uint8), inner_k) > 0
         new &= ~(win_m & ~inner & (p < cfg.trim_below))
         new = _largest_parts(new) if new.any() else win_m
         win_o[win_m & ~new] = 0

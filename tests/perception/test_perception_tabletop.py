@@ -143,3 +143,9 @@ def test_the_pipeline_raises_a_perception_error_without_a_table() -> None:
     frame, _ = render([Box((0.35, 0.0, 0.40), (0.10, 0.10, 0.05), WHITE)], rig_vga())  # a lamp, nothing else
     with pytest.raises(PerceptionError, match="table"):
         perceive(frame)
+
+
+@pytest.mark.parametrize("joints", ["1,2,3", "a,b,c,d,e,f", "1,2,3,4,5,nan"])
+def test_bad_joint_angles_are_refused_before_any_work(joints: str, tmp_path: Path, cli: Callable[..., CliResult]) -> None:
+    assert_one_line_error(cli("perceive", "--joints", joints, "-o", tmp_path / "s.json"), "--joints", "six joint angles")
+    assert not (tmp_path / "s.json").exists()

@@ -302,7 +302,9 @@ def _execute(run: RunFolder, plan: Any, scene: Scene, opts: SolveOptions, source
         finally:
             # Injected faults are for the whole run, not per attempt: carry over what is left.
             opts.slip_grasps = sum(int(getattr(b, "slip_grasps", 0)) for b in bots.values()) if opts.robot == "sim" else 0
-            if len(bots) == 1:  # where the arm stopped: the next photo's keep-out
+            if len(bots) == 1 and world is None:
+                # Where the arm stopped is in the next real photo: its keep-out. (The simulator renders no
+                # arm, so there the keep-out would only hide what the arm let go of.)
                 opts.joints = _joints_of(next(iter(bots.values()))) or opts.joints
             for b in bots.values():
                 try:

@@ -25,10 +25,9 @@ import numpy as np
 from scipy import ndimage
 
 from plantorv.model.camera import CameraIntrinsics
-from plantorv.perception.segmenters.geometric_chroma import chromaticity
+from plantorv.perception.segmenters.geometric_chroma import chromaticity, color_bins
 
 _BINS = (12, 12, 8)
-_LOG_S = (np.log(0.004), np.log(3.0))
 
 
 @dataclass(frozen=True, slots=True)
@@ -38,15 +37,6 @@ class RefineConfig:
     trim_band_frac: float = 1 / 120  # outline band, as a fraction of the image's smaller side
     ring_frac: float = 1 / 40  # table ring around the hull
     min_samples: int = 40
-
-
-def _bins(feat: np.ndarray) -> np.ndarray:
-    """Flat histogram bin of every (r, g, s) feature."""
-    r = np.clip((feat[..., 0] * _BINS[0]).astype(np.int32), 0, _BINS[0] - 1)
-    g = np.clip((feat[..., 1] * _BINS[1]).astype(np.int32), 0, _BINS[1] - 1)
-    ls = (np.log(np.maximum(feat[..., 2], 1e-4)) - _LOG_S[0]) / (_LOG_S[1] - _LOG_S[0])
-    s = np.clip((ls * _BINS[2]).astype(np.int32), 0, _BINS[2] - 1)
-    return np.asarray((r * _BINS[1] + g) * _BINS[2] + s)
 
 
 def _hist(b: np.ndarray) -> np.ndarray:
@@ -97,7 +87,7 @@ def refine_masks(masks: list[np.ndarray], rgb: np.ndarray, table_px: np.ndarray,
     if not masks:
         return masks
     hh, ww = rgb.shape[:2]
-    bins = _bins(feat if feat is not None else chromaticity(rgb))
+    bins = color_bins(feat if feat is not None else chromaticity(rgb), _BINS)
     taken = np.zeros((hh, ww), dtype=np.int32)
     for i, m in enumerate(masks, start=1):
         taken[m] = i

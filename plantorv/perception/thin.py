@@ -17,12 +17,11 @@ import cv2
 import numpy as np
 
 from plantorv.logs import get_logger
-from plantorv.perception.segmenters.geometric_chroma import piece_distance
+from plantorv.perception.segmenters.geometric_chroma import color_bins, piece_distance
 
 log = get_logger("perception")
 
 _BINS = (16, 16, 10)
-_LOG_S = (np.log(0.004), np.log(3.0))
 
 
 @dataclass(frozen=True, slots=True)
@@ -35,14 +34,6 @@ class ThinConfig:
     min_width_m: float = 0.004
 
 
-def _bins(feat: np.ndarray) -> np.ndarray:
-    r = np.clip((feat[..., 0] * _BINS[0]).astype(np.int32), 0, _BINS[0] - 1)
-    g = np.clip((feat[..., 1] * _BINS[1]).astype(np.int32), 0, _BINS[1] - 1)
-    ls = (np.log(np.maximum(feat[..., 2], 1e-4)) - _LOG_S[0]) / (_LOG_S[1] - _LOG_S[0])
-    s = np.clip((ls * _BINS[2]).astype(np.int32), 0, _BINS[2] - 1)
-    return np.asarray((r * _BINS[1] + g) * _BINS[2] + s)
-
-
 def thin_objects(feat: np.ndarray, h: np.ndarray, table_px: np.ndarray, free: np.ndarray, sigma: np.ndarray,
                  depth: np.ndarray, fx: float, config: ThinConfig | None = None) -> list[np.ndarray]:
     """Masks of thin objects on the table (see the module docstring). ``feat``: chromaticity features
@@ -52,7 +43,7 @@ def thin_objects(feat: np.ndarray, h: np.ndarray, table_px: np.ndarray, free: np
     cfg = config or ThinConfig()
     if int(table_px.sum()) < 500:
         return []
-    b = _bins(feat)
+    b = color_bins(feat, _BINS)
     n = _BINS[0] * _BINS[1] * _BINS[2]
     hist = np.bincount(b[table_px], minlength=n).astype(np.float64).reshape(_BINS)
     # Neighbouring bins count too: noise moves a colour across a bin edge.

@@ -83,14 +83,36 @@ def _boxes(o: Obj) -> list[tuple[np.ndarray, np.ndarray]]:
     ]
 
 
+def world_rays(rig: RGBDRig) -> tuple[np.ndarray, np.ndarray]:
+    """(camera centre, (H·W, 3) ray directions with axial length 1) in the base frame, row-major pixels."""
+    cam, tbc = rig.color, rig.T_base_camera
+    assert tbc is not None
+    v, u = np.mgrid[0 : cam.height, 0 : cam.width].astype(float)
+    d_cam = np.stack([(u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, np.ones_like(u)], axis=-1).reshape(-1, 3)
+    return np.asarray(tbc.t, float), d_cam @ tbc.R.T
+
+
+def box_hits(lo: np.ndarray, hi: np.ndarray, origin: np.ndarray, rays: np.ndarray, t_best: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Slab test of rays (local frame: ``origin`` + t·``rays``) against the box [lo, hi]: (the rays it is
+    the nearest hit of so far, each ray's entry t, the local normals of those hits)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1 = (lo - origin) / rays
+        t2 = (hi - origin) / rays
+    tmin = np.nanmax(np.minimum(t1, t2), axis=1)
+    tmax = np.nanmin(np.maximum(t1, t2), axis=1)
+    axis = np.nanargmax(np.minimum(t1, t2), axis=1)
+    upd = (tmax >= tmin) & (tmin > 0) & (tmin < t_best)
+    nl = np.zeros((int(upd.sum()), 3))
+    nl[np.arange(nl.shape[0]), axis[upd]] = -np.sign(rays[upd, axis[upd]])
+    return upd, tmin, nl
+
+
 def render(objects: list[Obj], rig: RGBDRig, light: tuple[float, float, float] = (0.3, -0.4, 1.0)) -> dict[str, np.ndarray]:
     cam = rig.color
     tbc = rig.T_base_camera
     assert tbc is not None
-    v, u = np.mgrid[0 : cam.height, 0 : cam.width].astype(float)
-    d_cam = np.stack([(u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, np.ones_like(u)], axis=-1).reshape(-1, 3)
-    d = d_cam @ tbc.R.T
-    o = tbc.t
+    o, d = world_rays(rig)
     n_rays = d.shape[0]
     t_best = np.full(n_rays, np.inf)
     inst = np.full(n_rays, -1)
@@ -130,17 +152,9 @@ def render(objects: list[Obj], rig: RGBDRig, light: tuple[float, float, float] =
                     normal[upd] = nl @ r.T
             continue
         for lo, hi in _boxes(ob):
-            with np.errstate(divide="ignore", invalid="ignore"):
-                t1 = (lo - lo_o) / ld
-                t2 = (hi - lo_o) / ld
-            tmin = np.nanmax(np.minimum(t1, t2), axis=1)
-            tmax = np.nanmin(np.maximum(t1, t2), axis=1)
-            axis = np.nanargmax(np.minimum(t1, t2), axis=1)
-            upd = (tmax >= tmin) & (tmin > 0) & (tmin < t_best)
+            upd, tmin, nl = box_hits(lo, hi, lo_o, ld, t_best)
             t_best[upd] = tmin[upd]
             inst[upd] = k
-            nl = np.zeros((int(upd.sum()), 3))
-            nl[np.arange(nl.shape[0]), axis[upd]] = -np.sign(ld[upd, axis[upd]])
             normal[upd] = nl @ r.T
     lt = np.asarray(light) / np.linalg.norm(light)
     shade = 0.35 + 0.65 * np.clip(normal @ lt, 0, 1)

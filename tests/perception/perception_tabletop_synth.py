@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
-from perception_core_synth import look_at
+from perception_core_synth import box_hits, look_at, world_rays
 
 from plantorv.model.camera import CameraIntrinsics
 from plantorv.model.frame import RGBDFrame
@@ -71,12 +71,7 @@ def render(boxes: list[Box], rig: RGBDRig, *, smear_px: int = 0, noise_mm: float
     the depth is box-filtered over that radius (a stereo sensor's smoothing: jumps spread, foreground
     fattens); ``noise_mm``: Gaussian depth noise at 1 m, growing with z²."""
     cam = rig.color
-    tbc = rig.T_base_camera
-    assert tbc is not None
-    v, u = np.mgrid[0:cam.height, 0:cam.width].astype(float)
-    d_cam = np.stack([(u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, np.ones_like(u)], axis=-1).reshape(-1, 3)
-    d = d_cam @ tbc.R.T
-    o = np.asarray(tbc.t, float)
+    o, d = world_rays(rig)
     n = d.shape[0]
     t_best = np.full(n, np.inf)
     owner = np.full(n, -1)
@@ -89,16 +84,9 @@ def render(boxes: list[Box], rig: RGBDRig, *, smear_px: int = 0, noise_mm: float
         ld = d @ r
         hx, hy, hz = b.size[0] / 2, b.size[1] / 2, b.size[2]
         lo, hi = np.array([-hx, -hy, 0.0]), np.array([hx, hy, hz])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t1, t2 = (lo - lo_o) / ld, (hi - lo_o) / ld
-        tmin = np.nanmax(np.minimum(t1, t2), axis=1)
-        tmax = np.nanmin(np.maximum(t1, t2), axis=1)
-        axis = np.nanargmax(np.minimum(t1, t2), axis=1)
-        upd = (tmax >= tmin) & (tmin > 0) & (tmin < t_best)
+        upd, tmin, nl = box_hits(lo, hi, lo_o, ld, t_best)
         t_best[upd] = tmin[upd]
         owner[upd] = k
-        nl = np.zeros((int(upd.sum()), 3))
-        nl[np.arange(nl.shape[0]), axis[upd]] = -np.sign(ld[upd, axis[upd]])
         normal[upd] = nl @ r.T
         local[upd] = lo_o + tmin[upd, None] * ld[upd]
     shade = 0.35 + 0.65 * np.clip(normal @ (np.array([0.3, -0.4, 1.0]) / np.linalg.norm([0.3, -0.4, 1.0])), 0, 1)

@@ -32,3 +32,14 @@ def piece_distance(a: np.ndarray, b: np.ndarray, lit: float = 0.15) -> float:
     dc = float(np.hypot(a[0] - b[0], a[1] - b[1]))
     di = abs(float(np.log(a[2]) - np.log(b[2])))
     return weight * dc + 0.2 * max(di - float(np.log(4.0)), 0.0)
+
+
+def color_bins(feat: np.ndarray, bins: tuple[int, int, int]) -> np.ndarray:
+    """The flat histogram bin of every (r, g, s) feature: ``bins`` cells of r and g chromaticity and of
+    log intensity (from a very dark 0.004 to a white 3.0 of linear RGB summed)."""
+    lo, hi = float(np.log(0.004)), float(np.log(3.0))
+    r = np.clip((feat[..., 0] * bins[0]).astype(np.int32), 0, bins[0] - 1)
+    g = np.clip((feat[..., 1] * bins[1]).astype(np.int32), 0, bins[1] - 1)
+    ls = (np.log(np.maximum(feat[..., 2], 1e-4)) - lo) / (hi - lo)
+    s = np.clip((ls * bins[2]).astype(np.int32), 0, bins[2] - 1)
+    return np.asarray((r * bins[1] + g) * bins[2] + s)

@@ -31,17 +31,21 @@ if TYPE_CHECKING:
     from plantorv.perception.segmenters.geometric import GeometricConfig
 
 
+def big_components(core: np.ndarray, fragment: int) -> np.ndarray:
+    """4-connected components of ``core`` with at least ``fragment`` pixels, as labels (the rest 0)."""
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(core.astype(np.uint8), connectivity=4)
+    keep = np.zeros(n, dtype=bool)
+    keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= fragment
+    return np.where(keep[labels], labels, 0).astype(np.int32)
+
+
 def colour_pieces(cand: np.ndarray, valid: np.ndarray, raised: np.ndarray, depth: np.ndarray, feat: np.ndarray,
                   cuts: np.ndarray, discontinuous: np.ndarray, dark: np.ndarray, fragment: int,
                   cfg: GeometricConfig) -> np.ndarray:
     """The colour pieces (see the module docstring) as a label image. ``cand``: candidate pixels;
     ``raised``: pixels with depth above the table; ``cuts``: every boundary pixel; ``discontinuous``:
     pixels next to a depth jump or a surface edge; ``dark``: very dark pixels."""
-    core = (cand & ~cuts).astype(np.uint8)
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(core, connectivity=4)
-    keep = np.zeros(n, dtype=bool)
-    keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= fragment
-    labels = np.where(keep[labels], labels, 0).astype(np.int32)
+    labels = big_components(cand & ~cuts, fragment)
     labels = keep_dark_apart(labels, assign_nearest(labels, cand & valid), dark)
     labels = join_same_color(labels, assign_nearest(labels, cand), feat, cfg)
     labels = label_orphans(labels, cand, raised, fragment)

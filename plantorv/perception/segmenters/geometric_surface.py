@@ -11,30 +11,13 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
+from plantorv.perception.segmenters.geometric_pieces import assign_nearest, big_components
+
 
 def surface_segments(cand: np.ndarray, core: np.ndarray, fragment: int) -> np.ndarray:
     """Connected pieces of ``core`` (candidates minus surface discontinuities), fragments dropped, then
     every candidate pixel joins the nearest piece of its own connected candidate region."""
-    n, lab, stats, _ = cv2.connectedComponentsWithStats(core.astype(np.uint8), connectivity=4)
-    keep = np.zeros(n, dtype=bool)
-    keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= fragment
-    lab = np.where(keep[lab], lab, 0).astype(np.int32)
-    todo = cand & (lab == 0)
-    if not todo.any() or not (lab > 0).any():
-        return lab
-    _, pieces = cv2.connectedComponents(cand.astype(np.uint8), connectivity=8)
-    _, nearest = cv2.distanceTransformWithLabels((lab == 0).astype(np.uint8), cv2.DIST_L2, 3,
-                                                 labelType=cv2.DIST_LABEL_PIXEL)
-    seeds = lab > 0
-    lut_label = np.zeros(int(nearest.max()) + 1, dtype=np.int32)
-    lut_piece = np.zeros_like(lut_label)
-    lut_label[nearest[seeds]] = lab[seeds]
-    lut_piece[nearest[seeds]] = pieces[seeds]
-    idx = nearest[todo]
-    same = lut_piece[idx] == pieces[todo]
-    ys, xs = np.nonzero(todo)
-    lab[ys[same], xs[same]] = lut_label[idx[same]]
-    return lab
+    return assign_nearest(big_components(core, fragment), cand)
 
 
 def absorb_specks(labels: np.ndarray, depth: np.ndarray, fx: float, min_area_m2: float,

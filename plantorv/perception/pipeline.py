@@ -1,8 +1,11 @@
 """The perception pipeline: one RGB-D frame → a :class:`Scene` (grounded object set).
 
-depth source → registered depth + colour-frame point cloud → support plane → segmenter → mask filters →
-trays by shape (:mod:`plantorv.perception.hollow`) → annotator → depth grounding → scene objects
-``obj_1``… in mask order. Backends are looked up by name in
+depth source → registered depth + colour-frame point cloud → surface normals
+(:mod:`plantorv.perception.surfaces`) → the table, its noise and extent (:mod:`plantorv.perception.table`)
+minus the robot's keep-out (:mod:`plantorv.perception.keepout`) → segmenter → mask filters (off the
+table, floating, robot, :mod:`plantorv.perception.filters`) → trays by shape
+(:mod:`plantorv.perception.hollow`) → annotator → depth grounding → scene objects ``obj_1``… in mask
+order. Backends are looked up by name in
 :mod:`plantorv.registry`, constructed with ``options=``, ``setup()`` before use and ``close()`` in a
 ``finally``. An annotator with ``replaces_segmentation = True`` (``vlm-only``) produces the objects
 itself through ``perceive_frame(ctx)``; segmenter, filters and grounding are then skipped.

@@ -175,11 +175,14 @@ def reconcile(pieces: np.ndarray, segments: np.ndarray, st: PieceStats, printed:
        bottleneck (:func:`_bridged`): two objects the smeared depth bridged, possibly through a third.
     2. In each part, unless the segment is ``printed`` (textured as a whole: its colour pieces are
        print), keepers stay apart from keepers of another colour (:func:`piece_distance`, which
-       discounts the chromaticity of dark pieces) stacked on or under them, or a depth step of
-       ``step_m`` away across the outline they share (one in front of the other, a jump too small for
-       the depth edges). A cap, lid or label beside the rest of a surface is part of it.
-    3. Every other piece joins the keeper it shares most outline with; a part without keepers is one
-       object. Pieces on no segment (no depth) go with the segment they touch most."""
+       discounts the chromaticity of dark pieces) stacked on or under them (:func:`_stacked`), or a
+       depth step of ``step_m`` away across the outline they share (one in front of the other, a jump
+       too small for the depth edges); keepers of one colour are one object where they touch. A cap,
+       lid or label beside the rest of a surface is part of it.
+    3. The other pieces, in clusters of touching ones, join the keeper they share most outline with when
+       that is ``attach_ratio`` of the smaller outline of the two, and are an object of their own
+       otherwise (the textured pieces of a drill the smeared depth joined to a bowl). A part without
+       keepers is one object. Pieces on no segment (no depth) go with the segment they touch most."""
     n = int(pieces.max()) + 1
     if n <= 1 or int(segments.max()) == 0:
         return pieces

@@ -80,7 +80,11 @@ class GoalError(KnowledgeError):
     """An instruction cannot be turned into a goal over the objects of the scene."""
 
 
-class UnknownWordError(GoalError):
+class UnreadableInstructionError(GoalError):
+    """The grammar cannot read the sentence's form (the LLM parser may, when one is configured)."""
+
+
+class UnknownWordError(UnreadableInstructionError):
     """The instruction uses a word neither the grammar nor the scene knows."""
 
 

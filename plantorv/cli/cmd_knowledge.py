@@ -68,7 +68,7 @@ def explain(
 
     kb = _kb(scene, const)
     options: dict[str, Any] | None = None
-    if parser != "grammar":
+    if parser != "grammar" or endpoint:  # with an endpoint, the grammar hands over what it cannot read
         raw = {"endpoint": endpoint, "model": model, "provider": provider, "api_key_env": api_key_env,
                "max_repairs": repairs}
         options = {k: v for k, v in raw.items() if v is not None}

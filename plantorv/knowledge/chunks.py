@@ -8,21 +8,27 @@ from __future__ import annotations
 
 import re
 
-from plantorv.errors import GoalError
+from plantorv.errors import UnreadableInstructionError
 from plantorv.knowledge.resolve import NUMBERS, ORDINALS, SIZE_WORDS, NounPhrase, parse_np
 from plantorv.knowledge.vocab import COLORS, TYPE_NOUNS, words
 
 VERBS = frozenset({
     "put", "place", "move", "set", "drop", "stack", "bring", "transfer", "position", "carry", "lay", "insert",
-    "deposit", "relocate", "sort", "build", "make", "arrange", "get", "pile",
+    "deposit", "relocate", "sort", "build", "make", "arrange", "get", "pile", "take", "tidy", "clean",
+    "organize", "organise", "pick", "grab",
 })
+# Verbs that name what the next clause moves ("take the red block and put it in the tray").
+TOPIC_VERBS = frozenset({"take", "pick", "grab", "get"})
+# Verbs that, alone, mean "put everything where its colour says" ("tidy up", "tidy up the blocks").
+TIDY_VERBS = frozenset({"tidy", "clean", "organize", "organise"})
 FILLERS = frozenset({"please", "then", "finally", "now", "next", "afterwards", "also", "lastly", "first",
                      "and", "after", "that", "so", "can", "you", "could", "would", ","})
 SEPARATORS = frozenset({",", "and", "then", "finally", "next", "afterwards", "lastly", "also", ";"})
 AUX = frozenset({"have", "has", "had", "to", "be", "must", "should", "need", "needs", "are", "is", "were",
                  "will", "shall", "positioned", "placed", "put", "moved", "stacked", "sorted", "brought",
                  "transferred", "set", "dropped", "go", "goes"})
-MATCH_WORDS = frozenset({"matching", "corresponding", "respective", "same", "own", "color", "colored"})
+MATCH_WORDS = frozenset({"matching", "corresponding", "respective", "same", "own", "color", "colored", "match",
+                         "matched"})
 TABLE_WORDS = frozenset({"table", "tabletop", "surface"})
 TOWER_WORDS = frozenset({"tower", "stack", "pile"})
 DETERMINERS = frozenset({"the", "a", "an", "of", "its", "their", "any", "some", "all", "every", "each",
@@ -33,8 +39,12 @@ RELATIONS: tuple[tuple[tuple[str, ...], str], ...] = (
     (("in", "between"), "between"), (("on", "top", "of"), "on"), (("inside", "of"), "in"),
     (("in", "to"), "in"), (("on", "to"), "on"), (("into",), "in"), (("inside",), "in"), (("within",), "in"),
     (("in",), "in"), (("onto",), "on"), (("atop",), "on"), (("upon",), "on"), (("on",), "on"),
-    (("between",), "between"),
+    (("between",), "between"), (("to",), "to"),
 )
+# "to" is a destination ("move X to the red tray") except in "have to be", "next to", "top to bottom".
+_NOT_TO_BEFORE = frozenset({"have", "has", "had", "need", "needs", "ought", "want", "wants", "next", "close",
+                            "top", "bottom", "going", "used", "is", "are"})
+_NOT_TO_AFTER = frozenset({"be", "go", "goes", "get", "bottom", "top"})
 _GOAL_MARKER = re.compile(r"\b(?:the\s+|our\s+|your\s+)?(?:goal|task|aim|objective)\s+(?:is|was|will\s+be)\s+to\b")
 
 
@@ -56,9 +66,19 @@ def goal_sentences(text: str) -> tuple[list[str], list[str]]:
     return keep, [s for s in sentences if s not in marked]
 
 
+def _relation_here(toks: list[str], k: int, phrase: tuple[str, ...]) -> bool:
+    if tuple(toks[k:k + len(phrase)]) != phrase:
+        return False
+    if phrase == ("to",):
+        before = toks[k - 1] if k > 0 else ""
+        after = toks[k + 1] if k + 1 < len(toks) else ""
+        return before not in _NOT_TO_BEFORE and after not in _NOT_TO_AFTER and after not in VERBS
+    return True
+
+
 def rel_at(toks: list[str], k: int) -> int:
     for phrase, _ in RELATIONS:
-        if tuple(toks[k:k + len(phrase)]) == phrase:
+        if _relation_here(toks, k, phrase):
             return len(phrase)
     return 0
 
@@ -70,7 +90,7 @@ def find_relation(toks: list[str], i: int, stop_at_separator: bool = False) -> t
         if toks[k] == ";":
             return k, None, 0
         for phrase, rel in RELATIONS:
-            if tuple(toks[k:k + len(phrase)]) == phrase:
+            if _relation_here(toks, k, phrase):
                 return k, rel, len(phrase)
     return len(toks), None, 0
 
@@ -101,7 +121,7 @@ def read_target(toks: list[str], k: int, rel: str) -> tuple[int, list[NounPhrase
         k += 1
     nps = distribute([parse_np(p) for p in parts if p])
     if not nps:
-        raise GoalError(f"the instruction ends before saying where ({' '.join(toks[max(0, k - 3):k])!r} ...)")
+        raise UnreadableInstructionError(f"the instruction ends before saying where ({' '.join(toks[max(0, k - 3):k])!r} ...)")
     return k, nps
 
 
@@ -134,7 +154,7 @@ def distribute(nps: list[NounPhrase]) -> list[NounPhrase]:
         if np.pronoun is None and np.words and all(w in COLORS or w in SIZE_WORDS.values() or w in MATCH_WORDS
                                                    for w in np.words):
             out.append(NounPhrase(np.text, np.words + tuple(noun), last.plural and last.count is None, None,
-                                  np.quant, np.ordinal, np.other))
+                                  np.quant, np.ordinal, np.other, one=np.one))
         else:
             out.append(np)
     return [*out, last]

@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from plantorv.errors import ContradictoryGoalError, GoalError
+from plantorv.errors import ContradictoryGoalError, GoalError, UnreadableInstructionError
 from plantorv.knowledge.checks import GoalIssue, check_goal, errors, verify
 from plantorv.knowledge.state import Goal, SymbolicState
 from plantorv.logs import get_logger
@@ -32,14 +32,33 @@ def parse_instruction(instruction: str, state: SymbolicState, *, parser: str = "
     if not state.objects:
         raise GoalError("the scene has no objects, so no instruction can refer to anything")
     if parser == "grammar":
-        goal = _grammar_goal(text, state)
+        try:
+            goal = _grammar_goal(text, state)
+        except UnreadableInstructionError as e:
+            # A form the grammar cannot read goes to the LLM when one is configured; a sentence it read
+            # but cannot ground (absent, ambiguous) is refused either way — the LLM would have to guess.
+            if not llm_configured(options):
+                raise
+            log.info("the grammar cannot read %r (%s); asking the llm parser", text, e)
+            goal = _backend_goal("llm", text, state, options)
     else:
-        from plantorv import registry
-
-        cls = registry.load("goal-parser", parser)
-        backend = cls(options) if options is not None else cls()
-        goal = backend.parse(text, state)
+        goal = _backend_goal(parser, text, state, options)
     return finish(goal, state)
+
+
+def llm_configured(options: Mapping[str, Any] | Any | None) -> bool:
+    """An LLM endpoint was given (flag or config file), so the grammar may hand sentences over to it."""
+    if isinstance(options, Mapping):
+        return bool(options.get("endpoint"))
+    return bool(getattr(options, "endpoint", None))
+
+
+def _backend_goal(parser: str, text: str, state: SymbolicState, options: Mapping[str, Any] | Any | None) -> Goal:
+    from plantorv import registry
+
+    cls = registry.load("goal-parser", parser)
+    backend = cls(options) if options is not None else cls()
+    return backend.parse(text, state)
 
 
 def _grammar_goal(text: str, state: SymbolicState) -> Goal:

@@ -20,7 +20,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from plantorv.errors import AbsentObjectError, AmbiguousReferenceError, GoalError, UnknownWordError
+from plantorv.errors import (
+    AbsentObjectError,
+    AmbiguousReferenceError,
+    GoalError,
+    UnknownWordError,
+    UnreadableInstructionError,
+)
 from plantorv.knowledge.chunks import (
     AUX,
     DETERMINERS,
@@ -29,6 +35,8 @@ from plantorv.knowledge.chunks import (
     RELATIONS,
     SEPARATORS,
     TABLE_WORDS,
+    TIDY_VERBS,
+    TOPIC_VERBS,
     TOWER_WORDS,
     VERBS,
     find_relation,
@@ -40,7 +48,7 @@ from plantorv.knowledge.chunks import (
 )
 from plantorv.knowledge.resolve import NUMBERS, ORDINALS, SIZE_WORDS, NounPhrase, Resolver
 from plantorv.knowledge.state import Atom, Derivation, Goal, SymbolicState
-from plantorv.knowledge.vocab import COLORS, words
+from plantorv.knowledge.vocab import COLORS, TYPE_NOUNS, words
 
 
 @dataclass
@@ -107,7 +115,11 @@ class Grammar:
             verb = toks[i] if toks[i] in VERBS else None
             if verb is not None:
                 i += 1
-            if verb in ("build", "make") or (i < len(toks) and toks[i] in TOWER_WORDS) \
+                if i < len(toks) and toks[i] == "up" and verb in TIDY_VERBS | TOPIC_VERBS:  # "tidy up", "pick up"
+                    i += 1
+            if verb in TIDY_VERBS:
+                i = self._tidy(toks, i)
+            elif verb in ("build", "make") or (i < len(toks) and toks[i] in TOWER_WORDS) \
                     or (i + 1 < len(toks) and toks[i] in ("a", "an", "the") and toks[i + 1] in TOWER_WORDS):
                 i = self._tower(toks, i)
             elif verb == "sort":
@@ -115,8 +127,26 @@ class Grammar:
             else:
                 i = self._move(toks, i, verb)
 
+    def _tidy(self, toks: list[str], i: int) -> int:
+        """ "tidy up" alone or with a class ("the blocks", "the table") sorts by colour; "tidy up: every
+        block goes into ..." is the clause after it."""
+        end = next((k for k in range(i, len(toks)) if toks[k] in (";", "then")), len(toks))
+        if find_relation(toks[:end], i)[1] is not None:
+            return self._move(toks, i, None)
+        rest = [t for t in toks[i:end] if t not in TABLE_WORDS]
+        if all(t in DETERMINERS for t in rest):
+            rest = []
+        subjects = np_list(rest) or [NounPhrase("the objects", ("object",), True)]
+        self.r.last_subjects = self._matching(subjects, None, explicit=False)
+        return end
+
     def _move(self, toks: list[str], i: int, verb: str | None) -> int:
         j, rel, n = find_relation(toks, i)
+        if verb in TOPIC_VERBS:  # "take X and put it in T": X is what the next clause moves
+            sep = next((k for k in range(i, j) if toks[k] in SEPARATORS and k + 1 < len(toks) and toks[k + 1] in VERBS), None)
+            if sep is not None:
+                self.r.last_subjects = self._subjects(np_list(toks[i:sep]))
+                return sep
         subj_toks = [t for t in toks[i:j] if t not in AUX]  # passive: "X have to be positioned in T"
         if rel is None:
             if verb in ("stack", "pile") and subj_toks:  # "stack the red, blue and yellow blocks"
@@ -124,7 +154,7 @@ class Grammar:
             if subj_toks and self._last is not None:  # ellipsis: "... and the yellow one too"
                 self.r.last_subjects = self._apply(np_list(subj_toks), *self._last)
                 return j
-            raise GoalError(
+            raise UnreadableInstructionError(
                 f"expected 'in', 'on' or 'between' after {' '.join(toks[i:j]) or '(nothing)'!r} "
                 f"(e.g. 'put the red block in the blue tray')"
             )
@@ -157,6 +187,9 @@ class Grammar:
         ``symbols``: the subjects already resolved (the bottom of a tower).
         """
         texts = tuple(t.text for t in target)
+        if rel == "to":  # "move X to T": into a tray, onto anything else (on a tray is in, below)
+            tray_words = {"tray", *(n for n, typ in TYPE_NOUNS.items() if typ == "tray")} | MATCH_WORDS
+            rel = "in" if any(set(t.words) & tray_words for t in target) else "on"
         if rel == "in" and any(set(t.words) & MATCH_WORDS for t in target):
             colors = {w for t in target for w in t.words if w in COLORS}
             return self._matching(subjects, colors or None, explicit=True, symbols=symbols)
@@ -246,7 +279,8 @@ class Grammar:
             raise GoalError(f"a tower needs at least two objects, got {' '.join(items)!r}")
         syms = []
         for np in nps:
-            got = self.r.resolve(NounPhrase(np.text, np.words, False, None, "the", np.ordinal, np.other), "movable")
+            got = self.r.resolve(NounPhrase(np.text, np.words, False, None, "the", np.ordinal, np.other, one=np.one),
+                                 "movable")
             syms.append(got[0])
             self.out.resolved[np.text] = got[0]
         if order == "top_down":

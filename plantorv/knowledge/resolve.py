@@ -39,6 +39,7 @@ class NounPhrase:
     ordinal: int | None = None
     other: bool = False
     pronoun: Literal["it", "them"] | None = None
+    one: bool = False  # "the red one": the noun is the one of the phrase before
 
 
 def object_words(o: ObjectSymbol) -> set[str]:
@@ -65,6 +66,7 @@ class Resolver:
     mentioned: list[str] = field(default_factory=list)
     last_subjects: list[str] = field(default_factory=list)
     last_class: tuple[tuple[str, ...], Role] | None = None
+    last_noun: tuple[str, ...] = ()  # the type noun of the last object moved, for "on the red one"
 
     def __post_init__(self) -> None:
         self._words = {o.symbol: object_words(o) for o in self.state.objects}
@@ -109,6 +111,11 @@ class Resolver:
         if np.other and not ws and self.last_class is not None:
             ws, role = self.last_class
         self.check_words(np)
+        nouns = tuple(w for w in ws if w in TYPE_NOUNS)
+        if nouns and role == "movable":
+            self.last_noun = nouns
+        elif np.one and self.last_noun:
+            ws = ws + self.last_noun
         found = self.candidates(ws, role)
         if len(found) != 1 and any(w in ("small", "large") for w in ws):
             found = self._relative_size(ws, role) or found
@@ -143,6 +150,12 @@ class Resolver:
         elif np.plural or np.quant == "all":
             chosen = syms
         elif np.quant == "a":
+            kinds = sorted({o.type for o in found})
+            if len(kinds) > 1:  # "a blue one" among a blue tray and a blue block: never guess the kind
+                raise AmbiguousReferenceError(
+                    f"{np.text!r} could be a {' or a '.join(kinds)} ({', '.join(syms)}); name the kind "
+                    f"(e.g. 'a {' '.join(ws) or 'red'} {kinds[0]}')"
+                )
             fresh = [s for s in syms if s not in self.mentioned]
             chosen = [(fresh or syms)[0]]
         elif len(syms) == 1:
@@ -194,7 +207,7 @@ def parse_np(tokens: list[str]) -> NounPhrase:
         return NounPhrase(text, pronoun="them", plural=True)
     quant: Literal["the", "a", "all"] = "the"
     count = ordinal = None
-    other = singular_only = False
+    other = singular_only = one = False
     if tokens[:2] == ["one", "of"] or tokens[:1] in (["a"], ["an"], ["any"], ["some"], ["one"]):
         quant, singular_only = "a", True
         tokens = tokens[2:] if tokens[:2] == ["one", "of"] else tokens[1:]
@@ -218,10 +231,11 @@ def parse_np(tokens: list[str]) -> NounPhrase:
         elif t in ("other", "remaining"):
             other = True
         elif t == "one" and (other or rest or ordinal is not None):
-            continue  # "the other one", "the red one", "the first one"
+            one = one or bool(rest)  # "the red one" (not "the other one", "the first one")
+            continue
         else:
             rest.append(t)
     raw = [w for t in rest for w in re.findall(r"[a-z0-9]+", t)]
     plural = not singular_only and (any(singular(w) != w for w in raw) or (count is not None and count > 1))
     ws = [SIZE_WORDS.get(w, w) for w in words(" ".join(rest))]
-    return NounPhrase(text, tuple(ws), plural, count, quant, ordinal, other)
+    return NounPhrase(text, tuple(ws), plural, count, quant, ordinal, other, one=one)

@@ -18,15 +18,13 @@ import numpy as np
 
 from plantorv.errors import ExecutionError
 from plantorv.execution.clearance import (
-    FINGER_CLEARANCE_M,
     Obstacle,
-    finger_footprints,
-    first_hit,
     obstacles,
     pose_footprint,
 )
-from plantorv.execution.robot import FINGER_PAD_WIDTH_M, GRIPPER_MAX_WIDTH_M
-from plantorv.execution.targets import Belief, ObjectPose, wrap_yaw, yaw_period
+from plantorv.execution.robot import GRIPPER_MAX_WIDTH_M
+from plantorv.execution.targets import Belief, ObjectPose
+from plantorv.geometry.grasping import PAD_EDGE_MARGIN_M, Grasp, find_grasp, grasp_shifts, hit_names  # noqa: F401
 from plantorv.geometry.placing import (  # noqa: F401  (the tray search is shared with knowledge's room(T))
     MIN_GRIP_MARGIN_M,
     SLOT_GAP_M,
@@ -44,14 +42,6 @@ LOOKAHEAD_M = 0.15  # obstacles farther than this beyond a search area are ignor
 
 
 @dataclass(frozen=True, slots=True)
-class Grasp:
-    yaw: float  # tool yaw
-    opening_m: float
-    across_m: float  # object extent between the fingers
-    shift_m: float = 0.0  # TCP offset from the object's centre along the tool x axis (along the pads)
-
-
-@dataclass(frozen=True, slots=True)
 class Spot:
     x: float
     y: float
@@ -60,52 +50,19 @@ class Spot:
     opening_m: float
 
 
-def _names(hits: list[Obstacle]) -> str:
-    seen: dict[str, None] = {}
-    for h in hits:
-        seen.setdefault(h.describe(), None)
-    return ", ".join(seen)
-
-
-# The pads stay this far inside the face's edge when the grasp slides along it.
-PAD_EDGE_MARGIN_M = 0.003
-
-
-def grasp_shifts(along_m: float) -> list[float]:
-    """TCP offsets along the gripped faces to try, centre first: the pads (22 mm long) may sit anywhere
-    on the faces, which frees a grasp whose centred fingers would touch a neighbour at one end."""
-    s = along_m / 2.0 - FINGER_PAD_WIDTH_M / 2.0 - PAD_EDGE_MARGIN_M
-    return [0.0] if s < 0.002 else [0.0, s / 2.0, -s / 2.0, s, -s]
-
-
 def choose_grasp(belief: Belief, symbol: str, tip_z: float) -> Grasp:
     """The first yaw, position along the faces and opening whose fingers clear every neighbour and tray
     wall at ``tip_z``: centred grasps at either yaw first, then ones slid along the faces."""
     me = belief.pose_of(symbol)
-    yaws = [(me.yaw_rad, me.width_m, me.length_m)]
-    if yaw_period(me.length_m, me.width_m) < math.pi:  # near-square: the other two faces too, least wrist turn first
-        yaws.append((wrap_yaw(me.yaw_rad + math.pi / 2, math.pi), me.length_m, me.width_m))
-        yaws.sort(key=lambda ya: abs(ya[0]))
-    obs = obstacles(belief.poses.values(), {me.scene_id}, me.xy, GRIPPER_MAX_WIDTH_M)
-    hits: list[Obstacle] = []
-    tries: list[tuple[float, float, float, float]] = []  # (|shift| rank, yaw, across, shift)
-    for yaw, across, along in yaws:
-        shifts = [0.0] if me.kind == "cylinder" else grasp_shifts(along)
-        tries += [(abs(sh), yaw, across, sh) for sh in shifts]
-    tries.sort(key=lambda t: t[0])  # stable: the yaw order holds within one shift
-    for _, yaw, across, shift in tries:
-        x, y = along_tool_x(*me.xy, yaw, shift)
-        for opening in openings(across):
-            hit = first_hit(finger_footprints(x, y, yaw, across / 2.0, opening / 2.0), obs, tip_z, FINGER_CLEARANCE_M)
-            if hit is None:
-                return Grasp(yaw, opening, across, shift)
-            hits.append(hit)
+    grasp, hits = find_grasp(me, belief.poses.values(), tip_z)
+    if grasp is not None:
+        return grasp
     if not hits:
         raise ExecutionError(
             f"object {me.scene_id!r} is {me.width_m * 1000:.0f} mm across; the 2F-85 opens to {GRIPPER_MAX_WIDTH_M * 1000:.0f} mm"
         )
     raise ExecutionError(
-        f"no clear grasp for {symbol!r}: the open fingers would touch {_names(hits)} at every gripper yaw "
+        f"no clear grasp for {symbol!r}: the open fingers would touch {hit_names(hits)} at every gripper yaw "
         "and position along the faces; move the neighbour first or re-plan"
     )
 
@@ -181,7 +138,7 @@ def region_spot(belief: Belief, symbol: str, region: str, bottom_z: float, grasp
     if spot is None:
         raise ExecutionError(
             f"region {region!r} has no free spot for {symbol!r} within {radius * 1000:.0f} mm of its centre "
-            f"({cx:.3f}, {cy:.3f}): {_names(search.hits) or 'the object does not fit'} in the way"
+            f"({cx:.3f}, {cy:.3f}): {hit_names(search.hits) or 'the object does not fit'} in the way"
         )
     return spot
 
@@ -209,6 +166,6 @@ def block_spot(belief: Belief, symbol: str, lower_symbol: str, bottom_z: float, 
     spot = search.try_spot(*lower.xy, _squared(tool_yaw, lower.yaw_rad))
     if spot is None:
         raise ExecutionError(
-            f"cannot place {symbol!r} on top of {lower_symbol}: {_names(search.hits)} would be touched by it or the opening fingers"
+            f"cannot place {symbol!r} on top of {lower_symbol}: {hit_names(search.hits)} would be touched by it or the opening fingers"
         )
     return spot

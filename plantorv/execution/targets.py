@@ -11,14 +11,15 @@ grasp yaws with finger clearance are chosen in :mod:`plantorv.execution.placemen
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import cv2
 import numpy as np
 
 from plantorv.errors import ExecutionError
 from plantorv.execution.robot import GRIPPER_MAX_WIDTH_M
-from plantorv.geometry.placing import ELONGATED_RATIO, GRIP_CLEARANCE_M, TRAY_WALL_M  # shared with knowledge
+from plantorv.geometry.grasping import ObjectPose, wrap_yaw, yaw_period  # noqa: F401  (shared with knowledge)
+from plantorv.geometry.placing import ELONGATED_RATIO, GRIP_CLEARANCE_M, TRAY_WALL_M  # noqa: F401  (shared with knowledge)
 from plantorv.knowledge.state import SymbolicState
 from plantorv.logs import get_logger
 from plantorv.model.rig import RGBDRig
@@ -27,44 +28,6 @@ from plantorv.model.scene import Scene, SceneObject
 MAX_PCA_PIXELS = 4000
 MIN_MEASURED_WIDTH_M = 0.005  # a closed gripper reading below this is "closed on nothing", not a size
 log = get_logger("execution")
-
-
-@dataclass(frozen=True, slots=True)
-class ObjectPose:
-    """An object's belief state: centre of its top surface, footprint extents, yaw, height."""
-
-    scene_id: str
-    kind: str
-    top_m: tuple[float, float, float]
-    yaw_rad: float
-    width_m: float  # extent across the fingers (the minor axis)
-    length_m: float  # extent along the major axis
-    height_m: float
-
-    @property
-    def xy(self) -> tuple[float, float]:
-        return (self.top_m[0], self.top_m[1])
-
-    @property
-    def bottom_z(self) -> float:
-        # A tray's top_m is the centre of its floor (where things are put), not of its rim.
-        return self.top_m[2] - (TRAY_WALL_M if self.kind == "tray" else self.height_m)
-
-    @property
-    def rim_z(self) -> float:
-        """Height of the highest point (a tray: its rim)."""
-        return self.bottom_z + self.height_m if self.kind == "tray" else self.top_m[2]
-
-    def moved_to(self, x: float, y: float, bottom_z: float, yaw: float) -> ObjectPose:
-        return replace(self, top_m=(x, y, bottom_z + self.height_m), yaw_rad=yaw)
-
-
-def wrap_yaw(yaw: float, period: float) -> float:
-    """``yaw`` folded into (−period/2, period/2]."""
-    y = math.fmod(yaw + period / 2.0, period)
-    if y <= 0:
-        y += period
-    return y - period / 2.0
 
 
 def _base_points(rig: RGBDRig, uv: np.ndarray, depth_m: float) -> np.ndarray:
@@ -199,10 +162,6 @@ def object_pose(obj: SceneObject, rig: RGBDRig | None, kind: str) -> ObjectPose:
     # choose_grasp still tries both pairs of faces, the smaller wrist turn first.
     period = math.pi / 2 if abs(length - width) < 1e-6 else math.pi
     return ObjectPose(obj.id, kind, (float(top[0]), float(top[1]), float(top[2])), wrap_yaw(yaw, period), width, length, height)
-
-
-def yaw_period(length: float, width: float) -> float:
-    return math.pi if width > 0 and length / width > ELONGATED_RATIO else math.pi / 2
 
 
 def grip_width(pose: ObjectPose) -> tuple[float, float]:

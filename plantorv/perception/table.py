@@ -130,6 +130,22 @@ def _acceptable(n: np.ndarray, d: float, pts: np.ndarray, t_base_camera: Transfo
     return ""
 
 
+def _apart_and_level(p: tuple[np.ndarray, float, float], best: tuple[np.ndarray, float, float], pts: np.ndarray,
+                     cfg: TableConfig) -> bool:
+    """Is ``p`` another level surface (a table above the floor ``best``), not ``best`` seen again at a
+    slight tilt? Parallel within 10°, and holding a fair share of points *off* ``best``'s band that lie
+    well away from it (a tilted copy crossing the table has its points on the table)."""
+    if abs(float(p[0] @ best[0])) <= math.cos(math.radians(10.0)):
+        return False
+    band = cfg.plane.inlier_m
+    on_p = np.abs(pts @ p[0] + np.float32(p[1])) < band
+    off_best = np.abs(pts @ best[0] + np.float32(best[1]))
+    own = on_p & (off_best >= band)
+    if float(own.mean()) < cfg.table_over_floor * best[2]:
+        return False
+    return float(np.median(off_best[on_p])) > 3 * band
+
+
 def _check_flat(h: np.ndarray, z: np.ndarray, band: np.ndarray, cfg: TableConfig) -> None:
     """A table is flat to within the sensor's noise: of its near points (nearer than their median) in
     the inlier band, most lie in its inner half (a Gaussian of a few mm; points strewn through the band
@@ -265,8 +281,7 @@ def fit_table(points: np.ndarray, t_base_camera: Transform | None = None, config
     if best is not None:
         # A table stands above the floor: of parallel planes, the one nearer the camera (smaller d) is the
         # table when it holds a fair share of what the biggest holds (the floor seen past a small table).
-        level = [p for p in ok if abs(float(p[0] @ best[0])) > math.cos(math.radians(10.0))
-                 and p[2] >= cfg.table_over_floor * best[2]]
+        level = [p for p in ok if p is best or _apart_and_level(p, best, pts, cfg)]
         best = min(level, key=lambda p: p[1])
     if best is None:
         detail = "; ".join(reasons) if reasons else "no plane found"

@@ -2,7 +2,11 @@
 failures. Every run must end cleanly — exit 0 with a verified goal, or exit 2 with the reason recorded
 in run.json — never a crash (exit 1), a traceback, or a run folder without an outcome.
 
-Only scenes the instruction applies to are used (a block and a tray of its colour). ``make reliability`` runs 200 (PLANTORV_RELIABILITY=1, or PLANTORV_SOAK_RUNS=N); ``make test`` runs one.
+The varied soak (issue #14) takes turns over four task kinds (:mod:`soak_tasks`: matching trays, one
+colour to a tray, stack one block on another, a tower of three) in paraphrased sentences, each on a
+random world it asks something of, with a grasp slip injected in every fourth run; it prints the
+verified share per kind, the up-front refusals and every failure reason. ``make reliability`` runs 200
+(PLANTORV_RELIABILITY=1, or PLANTORV_SOAK_RUNS=N); ``make test`` runs one.
 """
 
 from __future__ import annotations
@@ -10,19 +14,19 @@ from __future__ import annotations
 import json
 import os
 import re
-from collections import Counter
 from pathlib import Path
 from typing import Any
 
 import pytest
 from reliability_common import FIGURES, SLOW, SLOW_REASON, run_cli
+from soak_tasks import KINDS, varied_tasks
 
 INSTRUCTION = "put blocks in matching trays"
 
 
-def soak_run(root: Path, seed: int, inject: int) -> dict[str, Any]:
+def soak_run(root: Path, seed: int, inject: int, instruction: str = INSTRUCTION) -> dict[str, Any]:
     out = root / f"run-{seed}-{inject}"
-    argv: list[str | Path] = ["solve", INSTRUCTION, "--demo", f"sim:random:{seed}:1", "--scale", "1.0", "-o", out,
+    argv: list[str | Path] = ["solve", instruction, "--demo", f"sim:random:{seed}:1", "--scale", "1.0", "-o", out,
             "--timeout", "30"]
     if inject:
         argv += ["--inject-grasp-failures", str(inject)]
@@ -67,31 +71,41 @@ def instruction_applies(seed: int) -> bool:
     return any(o.kind == "block" and o.color in trays and o.support != trays[o.color] for o in w.placed)
 
 
+def _reason_class(r: dict[str, Any]) -> str:
+    return re.split(r"[:(]", r["reason"] or r["error"] or "?")[0].strip()[:60]
+
+
 def soak(root: Path, runs: int) -> list[dict[str, Any]]:
     results: list[dict[str, Any]] = []
-    seed = 1000
-    while len(results) < runs:
-        seed += 1
-        if instruction_applies(seed):
-            results.append(soak_run(root, seed=seed, inject=1 if len(results) % 4 == 3 else 0))
+    for i, (seed, task) in enumerate(varied_tasks(runs)):
+        inject = 1 if i % 4 == 3 else 0
+        print(f"soak {i + 1}/{runs}: seed {seed}, {task.kind}: {task.sentence!r}", flush=True)
+        r = soak_run(root, seed=seed, inject=inject, instruction=task.sentence)
+        r.update(kind=task.kind, sentence=task.sentence, refused=r["code"] == 2 and r["robot_calls"] == 0)
+        results.append(r)
     ok = sum(r["code"] == 0 for r in results)
     bad = [r for r in results if clean_end(r)]
-    replans = Counter(r["replans"] for r in results)
     injected = [r for r in results if r["inject"]]
+    lost = [r for r in results if "lost sight" in (r["reason"] or "")]
     FIGURES.add("soak/solve", cases=len(results), passed=len(results) - len(bad),
                 crashes=sum(r["code"] not in (0, 2) for r in results),
                 tracebacks=sum(r["traceback"] for r in results), verified=ok,
                 replans=sum(r["replans"] for r in results))
     FIGURES.note("soak/solve", f"{ok}/{len(results)} verified ({100 * ok / max(1, len(results)):.0f} %); "
-                 f"with injected grasp failure {sum(r['code'] == 0 for r in injected)}/{len(injected)}; "
-                 f"replans per run {dict(sorted(replans.items()))}")
+                 f"refused up front {sum(r['refused'] for r in results)}; "
+                 f"with injected grasp slip {sum(r['code'] == 0 for r in injected)}/{len(injected)}; "
+                 f"'lost sight' {len(lost)}")
+    for kind in KINDS:
+        rs = [r for r in results if r["kind"] == kind]
+        n_ok = sum(r["code"] == 0 for r in rs)
+        FIGURES.note("soak/solve", f"{kind}: {n_ok}/{len(rs)} verified, {sum(r['refused'] for r in rs)} refused up front")
     groups: dict[str, list[dict[str, Any]]] = {}
     for r in results:
         if r["code"] != 0:
-            groups.setdefault(re.split(r"[:(]", r["reason"] or r["error"] or "?")[0].strip()[:60], []).append(r)
-    for reason, rs in sorted(groups.items(), key=lambda kv: -len(kv[1]))[:6]:
+            groups.setdefault(("refused: " if r["refused"] else "failed: ") + _reason_class(r), []).append(r)
+    for reason, rs in sorted(groups.items(), key=lambda kv: -len(kv[1])):
         example = (rs[0]["reason"] or rs[0]["error"] or "")[:110]
-        FIGURES.note("soak/solve", f"failed x{len(rs)}: {reason} (e.g. seed {rs[0]['seed']}: {example})")
+        FIGURES.note("soak/solve", f"x{len(rs)} {reason} (e.g. seed {rs[0]['seed']} {rs[0]['sentence']!r}: {example})")
     return results
 
 
@@ -120,3 +134,18 @@ def test_a_run_that_fails_inside_an_attempt_records_how_the_attempt_ended(tmp_pa
     rec = load_run(tmp_path / "run")
     assert rec["outcome"] == "failed"
     assert rec["attempts"][-1]["outcome"] == "failed" and rec["attempts"][-1]["reason"] == "no goal in the sentence"
+
+
+def test_every_soak_sentence_reads_as_its_kind_on_the_worlds_ground_truth() -> None:
+    """The soak's paraphrases parse (grammar, no LLM) to atoms of their kind on the ground-truth scene."""
+    from plantorv.knowledge.facts import build_state
+    from plantorv.knowledge.goals import parse_instruction
+    from plantorv.knowledge.simscene import load_scene_or_sim
+
+    want = {"matching": {"in"}, "colour-to-tray": {"in"}, "stack": {"on"}, "tower": {"on"}}
+    for seed, task in varied_tasks(24):
+        state = build_state(load_scene_or_sim(f"sim:random:{seed}:1"))
+        goal = parse_instruction(task.sentence, state)
+        assert {a.predicate for a in goal.atoms} == want[task.kind], (seed, task, goal.atoms)
+        if task.kind == "tower":
+            assert len(goal.atoms) == 2, (seed, task, goal.atoms)

@@ -174,7 +174,12 @@ def run_solve(opts: SolveOptions, run: RunFolder, source: FrameSource, progress:
         progress("facts", f"{len(kb.state.objects)} symbols, {len(kb.state.atoms)} atoms", True)
         # -- goal -------------------------------------------------------------------------------------
         with run.step("goal"):
-            goal = parse_instruction(opts.instruction, kb.state, parser=opts.parser, options=opts.parser_options)
+            try:
+                goal = parse_instruction(opts.instruction, kb.state, parser=opts.parser, options=opts.parser_options)
+            except GoalError as exc:
+                if first_goal is None:
+                    raise
+                goal = _carried(first_goal, first_state, kb.state, exc)
             run.write_text("goal.lp", _goal_text(goal))
         if first_goal is None:
             first_goal, first_state = goal, kb.state
@@ -246,6 +251,10 @@ def run_solve(opts: SolveOptions, run: RunFolder, source: FrameSource, progress:
             else:
                 scene = perceive_capture(cap, opts)
                 after = build_kb(scene)
+                scene, tracked = _reidentified(kb.state, scene, after.state, report.final_atoms)
+                if tracked:
+                    after = build_kb(scene)
+                    run.write_text("tracked.txt", "\n".join(tracked) + "\n")
                 # The task's goal, checked by object class and count against the new scene (symbols are
                 # not stable across perceptions), and the goal re-grounded in the new scene.
                 holds_by_class, lost = verify_by_class(first_goal.atoms, first_state, after.state)
@@ -280,6 +289,31 @@ def run_solve(opts: SolveOptions, run: RunFolder, source: FrameSource, progress:
         if replans >= opts.max_replans:
             return SolveResult("failed", run.attempt, verified, f"{why} (after {replans} replans)", replans)
         replans += 1
+
+
+def _carried(first_goal: Any, first_state: Any, state: Any, exc: GoalError) -> Any:
+    """The first photo's goal in this photo's symbols, when the sentence no longer grounds here."""
+    from plantorv.knowledge.goals import finish
+    from plantorv.knowledge.track import carry_goal
+
+    atoms = carry_goal(first_goal.atoms, first_state, state)
+    if atoms is None:
+        raise exc
+    log.info("the instruction no longer grounds (%s); carrying the first photo's goal over", exc.one_line())
+    note = f"the goal of the first photo, carried over ({exc.one_line()})"
+    return finish(first_goal.model_copy(update={"atoms": atoms, "notes": (note,), "derivations": (), "left_out": (),
+                                                "resolved": {}}), state)
+
+
+def _reidentified(before: Any, scene: Scene, after: Any, final_atoms: Any) -> tuple[Scene, list[str]]:
+    """The after-photo's objects, renamed where the robot's record says which known object a mask is."""
+    from plantorv.knowledge.track import reidentify
+
+    places = ("in", "on", "on_table")
+    start = {a for a in before.atoms if a.predicate in places}
+    end = {a for a in final_atoms if a.predicate in places}
+    moved = {a.args[0] for a in start ^ end}
+    return reidentify(before, scene, after, end, moved)
 
 
 def _joints_of(robot: Any) -> tuple[float, ...] | None:

@@ -14,6 +14,8 @@
 ;; Putting in does not delete (room ?t): that is optimistic (the tray is assumed to have room for the next
 ;; object too); if it is in fact full, execution fails that place before the arm goes down and the closed
 ;; loop re-plans from a fresh perception. Trays the knowledge layer did not measure start with room.
+;; Access: an item whose every grasp the open fingers would touch a neighbour with (knowledge's hemmed/1)
+;; starts without (grip_free ?o); pick_from_table_freeing of a neighbour that frees it (frees/2) adds it.
 (define (domain tabletop)
   (:requirements :strips :typing :durative-actions :numeric-fluents)
   (:types arm item tray region)
@@ -30,6 +32,8 @@
     (region_free ?r - region)                 ; no arm is working over the region
     (room ?t - tray)                          ; the tray has a free spot for one more object
     (graspable ?o - item)                     ; static: the gripper can hold ?o
+    (grip_free ?o - item)                     ; the open fingers can reach ?o between its neighbours
+    (frees ?n - item ?o - item)               ; static: with ?n moved away, ?o has a clear grasp
     (reaches ?a - arm ?o - item)              ; static: ?a reaches the table spot of ?o's stack
     (reaches_tray ?a - arm ?t - tray)         ; static: ?a reaches the tray
     (reaches_region ?a - arm ?r - region))    ; static: ?a reaches the region
@@ -44,16 +48,27 @@
     :parameters (?a - arm ?o - item)
     :duration (= ?duration (pick_time ?o))
     :condition (and (at start (free ?a)) (at start (on_table ?o)) (at start (off_region ?o))
-                    (at start (clear ?o)) (at start (graspable ?o)) (at start (reaches ?a ?o)))
+                    (at start (clear ?o)) (at start (graspable ?o)) (at start (grip_free ?o))
+                    (at start (reaches ?a ?o)))
     :effect (and (at start (not (free ?a))) (at start (not (on_table ?o))) (at start (not (clear ?o)))
                  (at end (holding ?a ?o))))
+
+  ;; Access: taking ?o off the table also opens a grasp of the neighbour ?h it hemmed in.
+  (:durative-action pick_from_table_freeing
+    :parameters (?a - arm ?o - item ?h - item)
+    :duration (= ?duration (pick_time ?o))
+    :condition (and (at start (free ?a)) (at start (on_table ?o)) (at start (off_region ?o))
+                    (at start (clear ?o)) (at start (graspable ?o)) (at start (grip_free ?o))
+                    (at start (frees ?o ?h)) (at start (reaches ?a ?o)))
+    :effect (and (at start (not (free ?a))) (at start (not (on_table ?o))) (at start (not (clear ?o)))
+                 (at end (holding ?a ?o)) (at end (grip_free ?h))))
 
   (:durative-action pick_from_region
     :parameters (?a - arm ?o - item ?r - region)
     :duration (= ?duration (pick_time ?o))
     :condition (and (at start (free ?a)) (at start (on_table ?o)) (at start (at_region ?o ?r))
                     (at start (clear ?o)) (at start (region_free ?r)) (at start (graspable ?o))
-                    (at start (reaches_region ?a ?r)))
+                    (at start (grip_free ?o)) (at start (reaches_region ?a ?r)))
     :effect (and (at start (not (free ?a))) (at start (not (on_table ?o))) (at start (not (clear ?o)))
                  (at start (not (at_region ?o ?r))) (at start (not (region_free ?r)))
                  (at end (off_region ?o)) (at end (region_free ?r)) (at end (holding ?a ?o))))

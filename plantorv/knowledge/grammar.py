@@ -320,7 +320,7 @@ class Grammar:
                 why = f"{s} left out: no {o.color} tray"
             elif len(trays) > 1:
                 raise AmbiguousReferenceError(f"{s} matches several {o.color} trays ({', '.join(trays)}); name one")
-            elif collective and not o.graspable:  # "the blocks": the ones the robot can move
+            elif collective and not self._movable(s):  # "the blocks": the ones the robot can move
                 why = f"{s} left out: not graspable ({self._why_not_graspable(s)})"
             else:
                 self.out.add(Atom(predicate="in", args=(s, trays[0])), "matching(O,T) → in(O,T)",
@@ -348,7 +348,7 @@ class Grammar:
     def _graspable_only(self, np: NounPhrase, got: list[str]) -> list[str]:
         """A collective phrase ("each object", "the blocks") means the ones the robot can move; named
         objects ("the big box") are kept, and planning says why they cannot move."""
-        keep = [g for g in got if self.state.object(g).graspable]
+        keep = [g for g in got if self._movable(g)]
         dropped = [g for g in got if g not in keep]
         for g in dropped:
             self.out.left_out.append(f"{g} left out: not graspable ({self._why_not_graspable(g)})")
@@ -357,9 +357,18 @@ class Grammar:
                             + "; ".join(f"{g}: {self._why_not_graspable(g)}" for g in dropped))
         return keep
 
+    def _movable(self, symbol: str) -> bool:
+        """Graspable, and not hemmed in where no single neighbour's move frees it (knowledge's access)."""
+        d = self.state.derived
+        stuck = Atom(predicate="hemmed", args=(symbol,)) in d and not any(
+            a.predicate == "frees" and a.args[1] == symbol for a in d)
+        return self.state.object(symbol).graspable and not stuck
+
     def _why_not_graspable(self, symbol: str) -> str:
         d = set(self.state.derived)
         why = []
+        if Atom(predicate="hemmed", args=(symbol,)) in d:
+            why.append("hemmed in: no clear grasp between its neighbours or its tray's walls")
         if Atom(predicate="fits_gripper", args=(symbol,)) not in d:
             why.append("too wide for the 2F-85")
         if Atom(predicate="depth_confident", args=(symbol,)) not in d:

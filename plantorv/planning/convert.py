@@ -24,6 +24,7 @@ STEPS: dict[str, tuple[tuple[str, int | None, str | None], ...]] = {
     "pick_up": (("pick", None, None),),
     "unstack": (("pick", None, None),),
     "pick_from_table": (("pick", None, None),),
+    "pick_from_table_freeing": (("pick", None, None),),
     "pick_from_region": (("pick", None, None),),
     "pick_from_tray": (("pick", None, None),),
     "put_down": (("place", None, "table"),),

@@ -84,6 +84,18 @@ def build_problem(task: Task, domain: str) -> Any:
             true("clear", s)
         if s in graspable:
             true("graspable", s)
+    if "grip_free" in fluents:  # access: a hemmed item waits for the neighbour that frees it
+        hemmed = set(task.hemmed)
+        for s in task.items:
+            if s not in hemmed:
+                true("grip_free", s)
+        placed = {g.args[0] for g in task.goal if g.predicate in ("in", "on", "on_table", "at_region")}
+        for n, h in task.frees:
+            if n in objs and h in objs:
+                true("frees", n, h)
+                if n not in placed:  # stepping aside means the table, not some tray the plan finds handy
+                    p.add_goal(fluents["on_table"](objs[n]))
+                    placed.add(n)
     for arm in task.arms:
         true("free", arm.symbol)
     _reach_facts(task, domain, true)

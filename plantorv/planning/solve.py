@@ -65,7 +65,8 @@ def prepare(state: SymbolicState, goal: Goal, domain: str = "auto", arms: int | 
     task = build_task(state, goal.atoms, arms_for(state, arms))
     if domain == "auto":
         # objects kept only to make room in a full tray may have to go back on the table: tabletop can say so
-        dom = "tabletop" if task.leavers else choose_domain(state, task.goal, set(task.items))
+        # ... and a neighbour moved aside to free a hemmed item goes down on the table
+        dom = "tabletop" if task.leavers or task.frees else choose_domain(state, task.goal, set(task.items))
     elif domain in DOMAINS:
         dom = domain
     else:

@@ -45,6 +45,8 @@ class Task:
     reaches: dict[tuple[str, str], bool] = field(default_factory=dict)  # (arm, symbol) → reachable
     leavers: list[str] = field(default_factory=list)  # objects in a full target tray that need the table to make room
     full_trays: list[str] = field(default_factory=list)  # kept trays that start without room
+    hemmed: list[str] = field(default_factory=list)  # kept items whose every grasp a neighbour blocks
+    frees: list[tuple[str, str]] = field(default_factory=list)  # (neighbour, hemmed item): moving it frees the item
 
     @property
     def pending(self) -> list[Atom]:
@@ -151,6 +153,8 @@ def build_task(state: SymbolicState, goal_atoms: tuple[Atom, ...], arms: list[Ar
     full = _full_targets(state, goal)
     leavers = _leavers(full, goal, objects)
     items = _stack_closure(seed | set(leavers), on_pairs)
+    hemmed, frees = _access(state, items)
+    items = _stack_closure(items | {n for n, _ in frees}, on_pairs)  # a neighbour that must step aside
     trays = {a.args[1] for a in goal if a.predicate == "in"}
     trays |= {a.args[1] for a in state.atoms if a.predicate == "in" and a.args[0] in items}
     regs = {a.args[1] for a in goal if a.predicate == "at_region"}
@@ -165,10 +169,17 @@ def build_task(state: SymbolicState, goal_atoms: tuple[Atom, ...], arms: list[Ar
     reaches = {(arm.symbol, s): arm_reaches(arm, spot[s]) for arm in arm_list for s in spot}
     solved_state = state.model_copy(update={"atoms": state.atoms + tuple(unlimited), "arms": tuple(arm_list)})
     task = Task(solved_state, goal, sorted(items), sorted(trays), sorted(regs), arm_list, init, spot, reaches,
-                leavers, sorted(set(full) & trays))
+                leavers, sorted(set(full) & trays), hemmed, frees)
     _check_reach(task, objects, on_pairs)
     _check_room(task, full, objects)
     return task
+
+
+def _access(state: SymbolicState, items: set[str]) -> tuple[list[str], list[tuple[str, str]]]:
+    """Items hemmed in by neighbours (knowledge's ``hemmed``), and the neighbours that free them."""
+    hemmed = sorted(a.args[0] for a in state.derived if a.predicate == "hemmed" and a.args[0] in items)
+    frees = sorted((a.args[0], a.args[1]) for a in state.derived if a.predicate == "frees" and a.args[1] in hemmed)
+    return hemmed, frees
 
 
 def _unlimited_trays(state: SymbolicState, trays: set[str], init: list[Atom]) -> list[Atom]:
@@ -281,11 +292,18 @@ def _check_reach(task: Task, objects: dict[str, ObjectSymbol], on_pairs: list[tu
             must_move[top] = None
             frontier.append(top)
     arms = [a.symbol for a in task.arms]
+    freed = {h for _, h in task.frees}
     for obj, target in sorted(must_move.items()):
         o = objects[obj]
         why = f"needed for goal {', '.join(str(a) for a in task.pending if obj in a.args) or 'clearance'}"
         if not o.graspable:
             raise PlanningError(f"goal unreachable: object {obj} ({o.scene_id}) is not graspable ({why})")
+        if obj in task.hemmed and obj not in freed:
+            raise PlanningError(
+                f"goal unreachable: no grasp of {obj} ({o.scene_id}) is clear: the open fingers would touch a "
+                f"neighbour or a tray wall at every gripper yaw, and moving no single neighbour frees it ({why}); "
+                "make room around it by hand"
+            )
         if not any(task.reaches[(arm, obj)] for arm in arms):
             raise PlanningError(
                 f"goal unreachable: no arm reaches object {obj} ({o.scene_id}) at {_fmt(task.spot[obj])} ({why})"

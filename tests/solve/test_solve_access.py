@@ -1,0 +1,86 @@
+"""Access (issue #14): an object whose every grasp a neighbour blocks is reached by moving that neighbour
+aside first — planned, valid, executed and verified in the simulator; with no single neighbour that
+frees it, the goal is refused before any motion, and a collective sentence leaves the object out."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+from plantorv.sim.scenes import TRAY_SIZE, make_object
+from plantorv.sim.world import World
+from tests.conftest import CliResult, assert_error_line
+
+BLOCK = (0.06, 0.035, 0.04)  # elongated: the 2F-85 closes across its short side only
+NEIGHBOUR = (0.06, 0.045, 0.04)
+GAP_M = 0.012  # the open fingers need ~3 cm beside a face
+
+
+def _world(path: Path, both_sides: bool) -> Path:
+    w = World(name="hemmed", labels=["Orange tray", "Orange block", "White block", "Green block"])
+    w.add(make_object(w, "Orange tray", "tray", "orange", TRAY_SIZE), 0.33, 0.20, 0.0)
+    w.add(make_object(w, "Orange block", "block", "orange", BLOCK), 0.22, -0.02, 0.0)
+    off = BLOCK[1] / 2 + GAP_M + NEIGHBOUR[1] / 2
+    w.add(make_object(w, "White block", "block", "white", NEIGHBOUR), 0.22, -0.02 + off, 0.0)
+    if both_sides:
+        w.add(make_object(w, "Green block", "block", "green", NEIGHBOUR), 0.22, -0.02 - off, 0.0)
+    w.save(path)
+    return path
+
+
+@pytest.fixture(scope="module")
+def freed_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[int, Path]:
+    from plantorv.cli.app import run
+
+    root = tmp_path_factory.mktemp("access")
+    world = _world(root / "world.json", both_sides=False)
+    out = root / "run"
+    code = run(["solve", "put the orange block in the orange tray", "--demo", f"sim:file:{world}", "--out", str(out)])
+    return code, out
+
+
+def test_the_neighbour_steps_aside_first_and_the_task_verifies(freed_run: tuple[int, Path]) -> None:
+    code, out = freed_run
+    data = json.loads((out / "run.json").read_text())
+    assert code == 0 and data["outcome"] == "verified", data.get("reason")
+    plan = json.loads((out / "attempt_1" / "plan.json").read_text())
+    steps = [(a["name"], a["parameters"][1]) for a in plan["actions"]]
+    assert plan["validated"] and plan["domain"] == "tabletop"
+    assert steps.index(("pick_from_table_freeing", "white_block")) < steps.index(("put_down", "white_block")) \
+        < steps.index(("pick_from_table", "orange_block"))
+    problem = (out / "attempt_1" / "problem.pddl").read_text()
+    assert "(frees white_block orange_block)" in problem and "(grip_free orange_block)" not in problem
+
+
+def test_the_neighbour_is_not_put_back_where_it_hemmed_the_object(freed_run: tuple[int, Path]) -> None:
+    from plantorv.sim.world import World as W
+
+    _code, out = freed_run
+    after = W.load(out / "world_after.json")
+    white, orange = after.get("white_block"), after.get("orange_block")
+    assert orange.support == "orange_tray" and white.support == "table"
+    assert abs(white.y - (-0.02 + BLOCK[1] / 2 + GAP_M + NEIGHBOUR[1] / 2)) > 0.005 or abs(white.x - 0.22) > 0.005
+
+
+def test_hemmed_on_both_sides_is_refused_before_any_motion(tmp_path: Path, cli: Callable[..., CliResult]) -> None:
+    world = _world(tmp_path / "world.json", both_sides=True)
+    r = cli("solve", "put the orange block in the orange tray", "--demo", f"sim:file:{world}", "--out", tmp_path / "run")
+    assert_error_line(r, "no grasp of orange_block", "moving no single neighbour frees it")
+    log = tmp_path / "run" / "execution.log"
+    assert not log.exists()
+
+
+def test_a_collective_sentence_leaves_a_hemmed_object_out(tmp_path: Path, cli: Callable[..., CliResult]) -> None:
+    from plantorv.knowledge.facts import build_state
+    from plantorv.knowledge.goals import parse_instruction
+    from plantorv.knowledge.simscene import load_scene_or_sim
+
+    world = _world(tmp_path / "world.json", both_sides=True)
+    state = build_state(load_scene_or_sim(f"sim:file:{world}"))
+    assert "hemmed(orange_block)" in {str(a) for a in state.derived}
+    assert not any(a.predicate == "frees" and a.args[1] == "orange_block" for a in state.derived)
+    with pytest.raises(Exception, match="hemmed in"):
+        parse_instruction("put the blocks in the matching trays", state)

@@ -45,14 +45,18 @@ def _load_scene(source: str) -> Any:
 
 
 def _state_and_goal(scene_file: str, instruction: str | None, goal: str | None) -> tuple[Any, Any]:
+    from plantorv.cli.access import state_with_access
     from plantorv.errors import InputError, KnowledgeError
+    from plantorv.knowledge.capacity import check_capacity
     from plantorv.knowledge.facts import build_state
     from plantorv.knowledge.state import Goal
 
     scene = _load_scene(scene_file)
-    state = build_state(scene)
+    state = state_with_access(scene, build_state(scene))
     if goal is not None:
-        return state, Goal(instruction=instruction or "", atoms=_goal_atoms(goal), parser="atoms")
+        g = Goal(instruction=instruction or "", atoms=_goal_atoms(goal), parser="atoms")
+        check_capacity(scene, state, g.atoms)
+        return state, g
     if not instruction:
         raise InputError("give an instruction (e.g. \"put the red block in the red tray\") or --goal ATOMS",
                          field="instruction")
@@ -60,7 +64,9 @@ def _state_and_goal(scene_file: str, instruction: str | None, goal: str | None) 
         from plantorv.knowledge.goals import parse_instruction
     except ImportError as exc:
         raise KnowledgeError(f"the instruction parser is not available ({exc}); pass --goal ATOMS instead") from exc
-    return state, parse_instruction(instruction, state)
+    g = parse_instruction(instruction, state)
+    check_capacity(scene, state, g.atoms)
+    return state, g
 
 
 def pddl(

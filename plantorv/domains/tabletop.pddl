@@ -15,7 +15,8 @@
 ;; object too); if it is in fact full, execution fails that place before the arm goes down and the closed
 ;; loop re-plans from a fresh perception. Trays the knowledge layer did not measure start with room.
 ;; Access: an item whose every grasp the open fingers would touch a neighbour with (knowledge's hemmed/1)
-;; starts without (grip_free ?o); pick_from_table_freeing of a neighbour that frees it (frees/2) adds it.
+;; starts without (grip_free ?o); picking a neighbour that frees it (frees/2) with pick_from_table_freeing
+;; or pick_from_tray_freeing adds it.
 (define (domain tabletop)
   (:requirements :strips :typing :durative-actions :numeric-fluents)
   (:types arm item tray region)
@@ -77,10 +78,21 @@
     :parameters (?a - arm ?o - item ?t - tray)
     :duration (= ?duration (pick_time ?o))
     :condition (and (at start (free ?a)) (at start (in ?o ?t)) (at start (clear ?o))
-                    (at start (tray_free ?t)) (at start (graspable ?o)) (at start (reaches_tray ?a ?t)))
+                    (at start (tray_free ?t)) (at start (graspable ?o)) (at start (grip_free ?o))
+                    (at start (reaches_tray ?a ?t)))
     :effect (and (at start (not (free ?a))) (at start (not (in ?o ?t))) (at start (not (clear ?o)))
                  (at start (not (tray_free ?t)))
                  (at end (tray_free ?t)) (at end (room ?t)) (at end (holding ?a ?o))))
+
+  (:durative-action pick_from_tray_freeing
+    :parameters (?a - arm ?o - item ?t - tray ?h - item)
+    :duration (= ?duration (pick_time ?o))
+    :condition (and (at start (free ?a)) (at start (in ?o ?t)) (at start (clear ?o))
+                    (at start (tray_free ?t)) (at start (graspable ?o)) (at start (grip_free ?o)) (at start (frees ?o ?h))
+                    (at start (reaches_tray ?a ?t)))
+    :effect (and (at start (not (free ?a))) (at start (not (in ?o ?t))) (at start (not (clear ?o)))
+                 (at start (not (tray_free ?t)))
+                 (at end (tray_free ?t)) (at end (room ?t)) (at end (holding ?a ?o)) (at end (grip_free ?h))))
 
   (:durative-action unstack
     :parameters (?a - arm ?x - item ?y - item)

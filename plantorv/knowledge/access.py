@@ -3,50 +3,34 @@
 The same grasp search execution runs at pick time (:func:`plantorv.geometry.grasping.find_grasp`:
 every yaw, every slide along the faces, every opening) on the scene's outlines. An object on the table
 (on the table, in a tray or on another object) whose every grasp the open fingers would touch a
-neighbour or a tray wall with is ``hemmed``; a neighbour on the table that the robot can move, with
-nothing on it, whose removal leaves a clear grasp ``frees`` it.
+neighbour or a tray wall with is ``hemmed``; a neighbour the robot can move (on the table or in a
+tray), with nothing on it, whose removal leaves a clear grasp ``frees`` it.
 Planning then moves that neighbour first (the domains' ``grip_free`` fluent) instead of finding out at
 execution. Objects in a tray hemmed by its walls, or by two neighbours at once, stay hemmed: no single
 move frees them, and planning says so up front.
 
-Scenes in the camera frame (no ``T_base_camera``) are not checked: outlines need the table plane.
+The poses are execution's (:class:`plantorv.execution.targets.Belief`, from the scene and its rig),
+so the check and the pick-time search see the same outlines; the CLI wires the two
+(:func:`with_access`). States in the camera frame (no ``T_base_camera``) are not checked.
 """
 
 from __future__ import annotations
 
-import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 
 from plantorv.geometry.grasping import ObjectPose, find_grasp
-from plantorv.geometry.placing import FINGER_DEPTH_M, TRAY_WALL_M
-from plantorv.knowledge.state import Atom
-from plantorv.model.scene import SceneObject
+from plantorv.geometry.placing import FINGER_DEPTH_M
+from plantorv.knowledge.state import Atom, SymbolicState
 
 HEMMED = "hemmed"  # derived: every grasp of the object is blocked by its neighbours
 FREES = "frees"  # derived: frees(N, O): with N moved away, O has a clear grasp
 
 
-def pose(o: SceneObject, kind: str) -> ObjectPose | None:
-    """An object's outline and top as execution's belief starts it (base frame), or None without one."""
-    if o.position_base_m is None or o.size_m is None:
-        return None
-    x, y, zc = (float(v) for v in o.position_base_m)
-    sx, sy, sz = (float(v) for v in o.size_m)
-    if o.footprint_m is not None and o.footprint_yaw_rad is not None:
-        length, width, yaw = float(max(o.footprint_m)), float(min(o.footprint_m)), float(o.footprint_yaw_rad)
-    else:  # the axis-aligned box contains the object however it is turned
-        length, width, yaw = max(sx, sy), min(sx, sy), (0.0 if sx >= sy else math.pi / 2)
-    if width > length:
-        length, width, yaw = width, length, yaw + math.pi / 2
-    top = zc - sz / 2.0 + (TRAY_WALL_M if kind == "tray" else sz)
-    return ObjectPose(o.id, kind, (x, y, top), yaw, width, length, sz)
-
-
-def access_atoms(objects: Iterable[tuple[str, SceneObject, str]], movable: set[str], on_table: set[str],
+def access_atoms(poses: Mapping[str, ObjectPose], movable: set[str], on_table: set[str],
                  clear: set[str], on_pairs: Iterable[tuple[str, str]] = ()) -> list[Atom]:
-    """``hemmed(O)`` and ``frees(N, O)`` for the scene's (symbol, object, kind) triples: ``movable`` are the
-    graspable symbols, ``on_table``/``clear`` those standing on the table and with nothing on them,
-    ``on_pairs`` the (upper, lower) stacks: what stands on an object leaves before it is grasped."""
+    """``hemmed(O)`` and ``frees(N, O)`` for the objects' poses by symbol: ``movable`` are the graspable
+    symbols, ``on_table``/``clear`` those standing on the table and with nothing on them, ``on_pairs``
+    the (upper, lower) stacks: what stands on an object leaves before it is grasped."""
     above: dict[str, set[str]] = {}
     pairs = list(on_pairs)
     changed = True
@@ -57,11 +41,6 @@ def access_atoms(objects: Iterable[tuple[str, SceneObject, str]], movable: set[s
             if not add <= above.setdefault(y, set()):
                 above[y] |= add
                 changed = True
-    poses: dict[str, ObjectPose] = {}
-    for sym, o, kind in objects:
-        p = pose(o, kind)
-        if p is not None:
-            poses[sym] = p
     by_id = {p.scene_id: s for s, p in poses.items()}
     out: list[Atom] = []
     for sym in sorted(movable & set(poses)):
@@ -74,8 +53,25 @@ def access_atoms(objects: Iterable[tuple[str, SceneObject, str]], movable: set[s
         out.append(Atom(predicate=HEMMED, args=(sym,)))
         blockers = sorted({by_id[h.owner] for h in hits if h.owner in by_id and h.part == ""})
         for n in blockers:
-            if n in movable and n in on_table and n in clear:
+            if n in movable and n in clear:  # on the table or in a tray; the domain has a freeing pick for each
                 freed, _ = find_grasp(me, poses.values(), tip, exclude=(*up, poses[n].scene_id))
                 if freed is not None:
                     out.append(Atom(predicate=FREES, args=(n, sym)))
     return out
+
+
+def with_access(state: SymbolicState, poses: Mapping[str, ObjectPose]) -> SymbolicState:
+    """``state`` with its ``hemmed``/``frees`` atoms computed from ``poses`` (by symbol; the poses
+    execution's belief starts from, so that planning and the pick-time search agree)."""
+    if state.frame != "base":
+        return state
+    d = set(state.derived)
+    movable = {o.symbol for o in state.objects if o.graspable}
+    on_table = {a.args[0] for a in state.atoms if a.predicate == "on_table"}
+    clear = {a.args[0] for a in state.atoms if a.predicate == "clear"}
+    on_pairs = [(a.args[0], a.args[1]) for a in state.atoms if a.predicate == "on"]
+    kept = tuple(a for a in state.derived if a.predicate not in (HEMMED, FREES))
+    new = access_atoms(poses, movable, on_table, clear, on_pairs)
+    if set(new) == d - set(kept):
+        return state
+    return state.model_copy(update={"derived": kept + tuple(new)})

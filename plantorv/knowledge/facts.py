@@ -17,7 +17,6 @@ import numpy as np
 from plantorv.errors import KnowledgeError
 from plantorv.geometry import placing
 from plantorv.knowledge import spots
-from plantorv.knowledge.access import access_atoms
 from plantorv.knowledge.asp import AspResult, default_consts, no_gc, solve
 from plantorv.knowledge.geometry import (
     WorkFrame,
@@ -233,19 +232,12 @@ def build_kb(scene: Scene, *, arms: tuple[Arm, ...] | None = None, consts: Mappi
         all_atoms = [_atom(n, a) for n, a in result.atoms]
         sizes: dict[str, tuple[float, float]] = {}
         rooms = _rooms(objs, reference, merged, _room_candidates(objs, graspable), sizes) if reference is not None else {}
-    located = [a for a in all_atoms if a.predicate in ("on_table", "clear")]
-    access = access_atoms(
-        [(o.symbol, o.obj, "tray" if o.type == "tray" else "cylinder" if o.type == "cylinder" else "box") for o in objs],
-        graspable, {a.args[0] for a in located if a.predicate == "on_table"},
-        {a.args[0] for a in located if a.predicate == "clear"},
-        [(a.args[0], a.args[1]) for a in all_atoms if a.predicate == "on"],
-    ) if frame.name == "base" else []
     state = SymbolicState(
         objects=symbols, regions=regions, arms=arms,
         atoms=tuple(a for a in all_atoms if a.predicate in PREDICATES)
         + tuple(Atom(predicate="room", args=(t,)) for t, ok in rooms.items() if ok),
         derived=tuple(a for a in all_atoms if a.predicate in DERIVED)
-        + tuple(Atom(predicate=ROOM_KNOWN, args=(t,)) for t in rooms) + tuple(access),
+        + tuple(Atom(predicate=ROOM_KNOWN, args=(t,)) for t in rooms),
         frame=frame.name,
     )
     log.info("knowledge base: %d objects, %d regions, %d atoms", len(symbols), len(regions), len(result.atoms))

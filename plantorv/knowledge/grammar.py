@@ -277,12 +277,7 @@ class Grammar:
                    for i in range(len(self.r.resolve(nps[0], "movable")))]
         if len(nps) < 2:
             raise GoalError(f"a tower needs at least two objects, got {' '.join(items)!r}")
-        syms = []
-        for np in nps:
-            got = self.r.resolve(NounPhrase(np.text, np.words, False, None, "the", np.ordinal, np.other, one=np.one),
-                                 "movable")
-            syms.append(got[0])
-            self.out.resolved[np.text] = got[0]
+        syms = self._tower_symbols(nps)
         if order == "top_down":
             syms.reverse()
         if len(set(syms)) != len(syms):
@@ -298,6 +293,30 @@ class Grammar:
             self.out.notes.append(f"tower: the bottom object {syms[0]} stays where it is")
         self.r.last_subjects = [syms[-1]]
         return k
+
+    def _tower_symbols(self, nps: list[NounPhrase]) -> list[str]:
+        """One object per item. A bare colour that could be a block or a cup ("a tower of black, pink and
+        red" beside a red cup) is of the kind every other item turned out to be; else it stays ambiguous."""
+        got: dict[int, str] = {}
+        deferred: list[tuple[int, NounPhrase, AmbiguousReferenceError]] = []
+        for i, np in enumerate(nps):
+            one = NounPhrase(np.text, np.words, False, None, "the", np.ordinal, np.other, one=np.one)
+            try:
+                got[i] = self.r.resolve(one, "movable")[0]
+            except AmbiguousReferenceError as exc:
+                if any(w in TYPE_NOUNS for w in np.words):
+                    raise
+                deferred.append((i, one, exc))
+        kinds = {self.state.object(s).type for s in got.values()}
+        for i, np, exc in deferred:
+            noun = next((n for n, t in TYPE_NOUNS.items() if {t} == kinds), None)
+            if noun is None:
+                raise exc
+            got[i] = self.r.resolve(NounPhrase(np.text, (*np.words, noun), ordinal=np.ordinal, other=np.other),
+                                    "movable")[0]
+        for i, np in enumerate(nps):
+            self.out.resolved[np.text] = got[i]
+        return [got[i] for i in range(len(nps))]
 
     def _matching(self, subjects: list[NounPhrase], colors: set[str] | None, explicit: bool,
                   symbols: list[str] | None = None) -> list[str]:

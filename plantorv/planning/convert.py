@@ -27,6 +27,7 @@ STEPS: dict[str, tuple[tuple[str, int | None, str | None], ...]] = {
     "pick_from_table_freeing": (("pick", None, None),),
     "pick_from_region": (("pick", None, None),),
     "pick_from_tray": (("pick", None, None),),
+    "pick_from_tray_freeing": (("pick", None, None),),
     "put_down": (("place", None, "table"),),
     "stack": (("place", 2, "block"),),
     "put_in_tray": (("place", 2, "tray"),),

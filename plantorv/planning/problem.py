@@ -93,8 +93,12 @@ def build_problem(task: Task, domain: str) -> Any:
         for n, h in task.frees:
             if n in objs and h in objs:
                 true("frees", n, h)
-                if n not in placed:  # stepping aside means the table, not some tray the plan finds handy
-                    p.add_goal(fluents["on_table"](objs[n]))
+                if n not in placed:  # stepping aside ends back where it was: on the table, or in its tray
+                    tray = next((a.args[1] for a in task.init if a.predicate == "in" and a.args[0] == n), None)
+                    if tray is None:
+                        p.add_goal(fluents["on_table"](objs[n]))
+                    elif tray in objs:
+                        p.add_goal(fluents["in"](objs[n], objs[tray]))
                     placed.add(n)
     for arm in task.arms:
         true("free", arm.symbol)

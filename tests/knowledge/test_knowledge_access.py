@@ -1,4 +1,4 @@
-"""hemmed/frees on hand-made scenes: one neighbour at a finger's gap hems an elongated block and frees it
+"""hemmed/frees on hand-made scenes (poses as execution's belief starts them): one neighbour at a finger's gap hems an elongated block and frees it
 when moved; what stands on a block does not hem it (it leaves first); far neighbours hem nothing."""
 
 from __future__ import annotations
@@ -11,7 +11,10 @@ LONG = (0.06, 0.035, 0.04)
 
 
 def _access(objects: list) -> set[str]:  # type: ignore[type-arg]
-    state = build_state(scene_from_dict(scene(objects)))
+    from plantorv.cli.access import state_with_access
+
+    sc = scene_from_dict(scene(objects))
+    state = state_with_access(sc, build_state(sc))
     return {str(a) for a in state.derived if a.predicate in ("hemmed", "frees")}
 
 

@@ -114,3 +114,18 @@ def test_a_sentence_read_but_not_grounded_is_refused_without_asking_the_llm() ->
 def test_without_an_llm_the_unreadable_part_is_quoted() -> None:
     with pytest.raises(UnknownWordError, match="'yeet'"):
         parse_instruction("yeet the yellow block into the blue tray", state("paper_tower"))
+
+
+def test_a_bare_colour_in_a_tower_is_of_the_kind_of_the_other_items() -> None:
+    from plantorv.io.scenefile import scene_from_dict
+    from plantorv.knowledge.facts import build_state
+    from tests.knowledge.knowledge_catalogue import block, obj, scene, tray
+
+    s = build_state(scene_from_dict(scene([
+        tray("t", "blue", (0.30, 0.2)), block("k", "black", (0.2, 0.0)), block("p", "pink", (0.2, 0.1)),
+        block("r", "red", (0.25, -0.1)), obj("c", "red cup", (0.3, -0.15), 0.0, (0.07, 0.07, 0.09), color="red",
+                                            shape="cylinder")])))
+    goal = parse_instruction("make a stack of black, pink and red", s)
+    assert [str(a) for a in goal.atoms] == ["on(pink_block,black_block)", "on(red_block,pink_block)"]
+    with pytest.raises(AmbiguousReferenceError, match="red"):
+        parse_instruction("put the red one in the blue tray", s)

@@ -64,12 +64,13 @@ def task_for(w: World, kind: str, rng: np.random.Generator) -> Task | None:
     per_colour = Counter(b.color for b in blocks)
     unique = sorted(c for c, n in per_colour.items() if n == 1)
     pick = lambda options: str(options[int(rng.integers(len(options)))])  # noqa: E731
+    tray_of = {b.id: w.support_chain(b.id)[-1] for b in blocks}  # a block on a block in a tray is in it
     if kind == "matching":
-        if any(b.color in trays and b.support != trays[b.color].id for b in blocks):
+        if any(b.color in trays and tray_of[b.id] != trays[b.color].id for b in blocks):
             return Task(kind, pick(MATCHING))
         return None
     if kind == "colour-to-tray":
-        pairs = sorted({(b.color, t) for b in blocks for t, tray in trays.items() if b.support != tray.id})
+        pairs = sorted({(b.color, t) for b in blocks for t, tray in trays.items() if tray_of[b.id] != tray.id})
         if not pairs:
             return None
         c, t = pairs[int(rng.integers(len(pairs)))]

@@ -74,12 +74,12 @@ def test_hemmed_on_both_sides_is_refused_before_any_motion(tmp_path: Path, cli: 
 
 
 def test_a_collective_sentence_leaves_a_hemmed_object_out(tmp_path: Path, cli: Callable[..., CliResult]) -> None:
-    from plantorv.knowledge.facts import build_state
+    from plantorv.cli.access import knowledge_of
     from plantorv.knowledge.goals import parse_instruction
     from plantorv.knowledge.simscene import load_scene_or_sim
 
     world = _world(tmp_path / "world.json", both_sides=True)
-    state = build_state(load_scene_or_sim(f"sim:file:{world}"))
+    state = knowledge_of(load_scene_or_sim(f"sim:file:{world}")).state
     assert "hemmed(orange_block)" in {str(a) for a in state.derived}
     assert not any(a.predicate == "frees" and a.args[1] == "orange_block" for a in state.derived)
     with pytest.raises(Exception, match="hemmed in"):

@@ -13,6 +13,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from plantorv.cli.access import knowledge_of
 from plantorv.cli.solve.runfolder import RunFolder
 from plantorv.cli.solve.sources import Capture, FrameSource
 from plantorv.cli.solve.verify import verify_by_class
@@ -116,6 +117,19 @@ def _check_uncertain(plan: Any, opts: SolveOptions) -> None:
                                  "(too large for the 2F-85, out of reach or uncertain)")
 
 
+def _check_poses(plan: Any, scene: Scene) -> None:
+    """Refuse, before any motion, a plan with a pose the UR3 cannot take (a tower's last place too high,
+    a pick beyond the workspace): every waypoint of every action, previewed as execution will build them,
+    through the safety limits and the arm's inverse kinematics."""
+    from plantorv.execution.runner import check_reachable, dry_run
+
+    for action, prims in dry_run(plan, scene):
+        problems = check_reachable(prims)
+        if problems:
+            raise ExecutionError(f"goal unreachable for the arm: action a{action.index} {action.label()}: "
+                                 f"{problems[0]}; nothing was sent (a lower stack or a nearer target may do)")
+
+
 def _robots(plan: Any, opts: SolveOptions, world: Any) -> dict[str, Any]:
     from plantorv.execution.arms import plan_arms, sim_robots
     from plantorv.execution.inputs import make_robot
@@ -145,7 +159,6 @@ def _verify_text(goal: Any, holds: dict[Any, bool], scene_source: str, lost: lis
 
 def run_solve(opts: SolveOptions, run: RunFolder, source: FrameSource, progress: Progress = _quiet) -> SolveResult:
     """Run attempts until the goal is verified, the replanning budget is spent, or a step fails."""
-    from plantorv.knowledge.facts import build_kb
     from plantorv.knowledge.goals import parse_instruction, verify
 
     why = "initial"
@@ -169,7 +182,7 @@ def run_solve(opts: SolveOptions, run: RunFolder, source: FrameSource, progress:
         progress("perceive", f"{len(scene.objects)} objects: " + ", ".join(o.tag for o in scene.objects), True)
         # -- facts ------------------------------------------------------------------------------------
         with run.step("facts"):
-            kb = build_kb(scene)
+            kb = knowledge_of(scene)
             run.write_text("facts.lp", kb.text())
         progress("facts", f"{len(kb.state.objects)} symbols, {len(kb.state.atoms)} atoms", True)
         # -- goal -------------------------------------------------------------------------------------
@@ -181,6 +194,9 @@ def run_solve(opts: SolveOptions, run: RunFolder, source: FrameSource, progress:
                     raise
                 goal = _carried(first_goal, first_state, kb.state, exc)
             run.write_text("goal.lp", _goal_text(goal))
+            from plantorv.knowledge.capacity import check_capacity
+
+            check_capacity(scene, kb.state, goal.atoms)  # a tray that cannot hold what goes in: refused now
         if first_goal is None:
             first_goal, first_state = goal, kb.state
         progress("goal", " ".join(str(a) for a in goal.atoms), True)
@@ -220,6 +236,7 @@ def run_solve(opts: SolveOptions, run: RunFolder, source: FrameSource, progress:
             run.write_text("tree.xml", bt_xml(compiled.root))
         # -- execute ----------------------------------------------------------------------------------
         _check_uncertain(plan, opts)
+        _check_poses(plan, scene)
         is_real = opts.robot.startswith("ur3")
         if is_real and not opts.execute:
             from plantorv.execution.runner import dry_run
@@ -250,10 +267,10 @@ def run_solve(opts: SolveOptions, run: RunFolder, source: FrameSource, progress:
                 st.status, st.detail = "skipped", "no frame after execution"
             else:
                 scene = perceive_capture(cap, opts)
-                after = build_kb(scene)
+                after = knowledge_of(scene)
                 scene, tracked = _reidentified(kb.state, scene, after.state, report.final_atoms)
                 if tracked:
-                    after = build_kb(scene)
+                    after = knowledge_of(scene)
                     run.write_text("tracked.txt", "\n".join(tracked) + "\n")
                 # The task's goal, checked by object class and count against the new scene (symbols are
                 # not stable across perceptions), and the goal re-grounded in the new scene.

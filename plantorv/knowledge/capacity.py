@@ -1,0 +1,131 @@
+"""Capacity: how many of the objects a goal sends into a tray its floor holds, fingers included.
+
+``room(T)`` says one more object fits; a goal may send several. Before any plan is made, the objects
+bound for each tray are put down one after another by execution's own tray search
+(:func:`plantorv.geometry.placing.tray_search`: the same candidate cells, clearances and tool yaws),
+largest first, among the tray's walls, what stays in it and every neighbour near its rim. What does not
+fit is refused up front, naming the tray and how many it holds ("the blue tray holds 3 of these 4
+objects"), instead of failing at the last place with "no free spot".
+
+What stays: every object in the tray that the goal does not send elsewhere. Trays whose turn is
+unknown (no base-frame outline) are not checked here; ``room(T)`` and execution still are.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from plantorv.errors import GoalError
+from plantorv.geometry import placing
+from plantorv.knowledge import spots
+from plantorv.knowledge.state import Atom, SymbolicState
+from plantorv.model.scene import Scene, SceneObject
+from plantorv.sim.objects import Footprint
+
+NEAR_M = 0.06  # neighbours this close to a tray's outline can touch the fingers over its rim
+
+
+def _outline(o: SceneObject, kind: str) -> tuple[Footprint, float] | None:
+    if o.position_base_m is None or o.size_m is None:
+        return None
+    (x, y, z), (sx, sy, sz) = o.position_base_m, o.size_m
+    return spots.object_outline((x, y), (sx, sy), o.footprint_m, o.footprint_yaw_rad, kind == "cylinder"), z + sz / 2.0
+
+
+def _footprint(o: SceneObject) -> tuple[float, float] | None:
+    if o.footprint_m is not None:
+        return max(o.footprint_m), min(o.footprint_m)
+    if o.size_m is not None:
+        return max(o.size_m[:2]), min(o.size_m[:2])
+    return None
+
+
+def fits(tray: SceneObject, entering: Sequence[SceneObject], obstacles: Sequence[tuple[SceneObject, str]]
+         ) -> list[SceneObject] | None:
+    """The entering objects the tray's floor takes, put down largest first (None: the tray's outline is
+    unknown). ``obstacles``: what stays in or near the tray, with each one's kind."""
+    o = tray
+    if o.position_base_m is None or o.footprint_m is None or o.footprint_yaw_rad is None or o.size_m is None:
+        return None
+    (x, y, z), h = o.position_base_m, o.size_m[2]
+    t = placing.Tray(x, y, max(o.footprint_m), min(o.footprint_m), o.footprint_yaw_rad)
+    floor_z = z - h / 2.0 + placing.TRAY_WALL_M
+    obs: list[placing.Box] = list(spots.tray_obstacles(t, floor_z, z + h / 2.0))
+    for other, kind in obstacles:
+        s = _outline(other, kind)
+        if s is not None:
+            obs.append(placing.Box(*s))
+    order = sorted(entering, key=lambda e: -((fp := _footprint(e)) is not None and fp[0] * fp[1] or 0.0))
+    taken: list[SceneObject] = []
+    for e in order:
+        fp = _footprint(e)
+        height = float(e.size_m[2]) if e.size_m is not None else None
+        if fp is None:
+            taken.append(e)  # no outline to pack: leave it to execution
+            continue
+        long_m, short_m = fp
+        bottom = floor_z + placing.TRAY_DROP_M
+        tip = bottom + height - min(placing.FINGER_DEPTH_M, height / 2.0) if height else bottom
+        placed = None
+        for across, offset in spots.grips(fp):
+            held = placing.Held(long_m, short_m, False, across, offset, bottom, tip)
+            placed = placing.tray_search(t, held, obs, t.yaw_rad)
+            if placed is not None:
+                break
+        if placed is None:
+            continue
+        taken.append(e)
+        body = Footprint(placed.x, placed.y, long_m / 2.0, short_m / 2.0, placed.object_yaw, False)
+        obs.append(placing.Box(body, bottom + (height or 0.0)))
+    return taken
+
+
+def check_capacity(scene: Scene, state: SymbolicState, goal: Sequence[Atom]) -> None:
+    """Raise a one-line :class:`GoalError` when a tray cannot hold what the goal sends into it."""
+    sym_of = {o.scene_id: o.symbol for o in state.objects}
+    by_sym = {o.symbol: o for o in state.objects}
+    scene_of = {o.symbol: so for so in scene.objects if (o := by_sym.get(sym_of.get(so.id, ""))) is not None}
+    have = set(state.atoms)
+    bound: dict[str, list[str]] = {}
+    for a in goal:
+        if a.predicate == "in" and a not in have and a.args[0] in scene_of and a.args[1] in scene_of:
+            bound.setdefault(a.args[1], []).append(a.args[0])
+    placed_by_goal = {a.args[0] for a in goal if a.predicate in ("in", "on", "on_table", "at_region")}
+    for tray_sym, entering in sorted(bound.items()):
+        tray = scene_of[tray_sym]
+        inside = [a.args[0] for a in state.atoms if a.predicate == "in" and a.args[1] == tray_sym]
+        # Everything in it that the goal does not send elsewhere stays (planning sets an object aside only
+        # when the tray starts full, so one that could leave is still counted).
+        staying = [s for s in inside if s not in entering
+                   and (s not in placed_by_goal or Atom(predicate="in", args=(s, tray_sym)) in goal)]
+        near = _near(scene, tray, {scene_of[s].id for s in entering} | {tray.id}
+                     | {scene_of[s].id for s in inside if s not in staying})
+        obstacles = [(scene_of[s], by_sym[s].type) for s in staying if s in scene_of] + near
+        got = fits(tray, [scene_of[s] for s in entering if s in scene_of], obstacles)
+        if got is None or len(got) >= len(entering):
+            continue
+        left = sorted(s for s in entering if scene_of[s] not in got)
+        raise GoalError(
+            f"the {by_sym[tray_sym].tag or tray_sym} holds {len(got)} of these {len(entering)} objects "
+            f"({', '.join(sorted(entering))}) with room for the gripper's fingers"
+            f"{' beside what stays in it' if staying else ''}; {', '.join(left)} would not fit — "
+            "name another tray for them, or clear it first"
+        )
+
+
+def _near(scene: Scene, tray: SceneObject, skip: set[str]) -> list[tuple[SceneObject, str]]:
+    """Objects outside the tray whose outline comes within :data:`NEAR_M` of its box (fingers reach over
+    the rim), other trays by their walls' box."""
+    if tray.position_base_m is None or tray.size_m is None:
+        return []
+    (x, y, _), (sx, sy, _) = tray.position_base_m, tray.size_m
+    out: list[tuple[SceneObject, str]] = []
+    for o in scene.objects:
+        if o.id in skip or o.position_base_m is None or o.size_m is None:
+            continue
+        (ox, oy, _), (osx, osy, _) = o.position_base_m, o.size_m
+        if abs(ox - x) < (sx + osx) / 2.0 + NEAR_M and abs(oy - y) < (sy + osy) / 2.0 + NEAR_M:
+            shape = (o.attributes.shape or "").lower()
+            if shape != "tray":
+                out.append((o, "cylinder" if shape == "cylinder" else "box"))
+    return out

@@ -303,15 +303,15 @@ class Grammar:
             one = NounPhrase(np.text, np.words, False, None, "the", np.ordinal, np.other, one=np.one)
             try:
                 got[i] = self.r.resolve(one, "movable")[0]
-            except AmbiguousReferenceError as exc:
+            except AmbiguousReferenceError as ambiguous:
                 if any(w in TYPE_NOUNS for w in np.words):
                     raise
-                deferred.append((i, one, exc))
+                deferred.append((i, one, ambiguous))
         kinds = {self.state.object(s).type for s in got.values()}
-        for i, np, exc in deferred:
+        for i, np, why in deferred:
             noun = next((n for n, t in TYPE_NOUNS.items() if {t} == kinds), None)
             if noun is None:
-                raise exc
+                raise why
             got[i] = self.r.resolve(NounPhrase(np.text, (*np.words, noun), ordinal=np.ordinal, other=np.other),
                                     "movable")[0]
         for i, np in enumerate(nps):

@@ -94,12 +94,41 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
+MIN_APPROACH_M = 0.03  # the shortest straight vertical part above a target (a high stack's top)
+
+
+def _approach(sx: float, sy: float, start_yaw: float, x: float, y: float, z: float, yaw: float, cfg: MotionConfig,
+              clear_z: float) -> float:
+    """The approach height above the target: ``cfg.approach_m``, lowered in 1 cm steps (to
+    :data:`MIN_APPROACH_M`) while the UR3 cannot take the transit or approach pose it implies — a place on
+    a tall tower whose usual 8 cm approach would lift the wrist out of reach. Targets within the
+    transit height keep the usual approach."""
+    if z + cfg.approach_m + 0.02 <= max(cfg.transit_z_m, clear_z):
+        return cfg.approach_m
+    from plantorv.execution import kinematics
+
+    tool = tool_transform(cfg)
+    q0 = np.array(kinematics.UR3_HOME_Q)
+
+    def ok(a: float) -> bool:
+        transit = max(cfg.transit_z_m, z + a + 0.02, clear_z)
+        poses = (TcpPose.top_down(sx, sy, transit, start_yaw), TcpPose.top_down(x, y, transit, yaw),
+                 TcpPose.top_down(x, y, z + a, yaw))
+        return all(kinematics.inverse(p.transform().matrix(), q0, tool) is not None for p in poses)
+
+    a = cfg.approach_m
+    while a > MIN_APPROACH_M + 1e-9 and not ok(a):
+        a = round(a - 0.01, 3)
+    return a
+
+
 def _shape(start: TcpPose, x: float, y: float, z: float, yaw: float, cfg: MotionConfig, action: Waypoint,
            clear_z: float = 0.0, vias: list[tuple[float, float]] | None = None) -> list[Waypoint]:
-    transit = max(cfg.transit_z_m, z + cfg.approach_m + 0.02, clear_z)
     sx, sy = float(start.position_m[0]), float(start.position_m[1])
     start_yaw = _yaw_of(start)
-    above = TcpPose.top_down(x, y, z + cfg.approach_m, yaw)
+    approach = _approach(sx, sy, start_yaw, x, y, z, yaw, cfg, clear_z)
+    transit = max(cfg.transit_z_m, z + approach + 0.02, clear_z)
+    above = TcpPose.top_down(x, y, z + approach, yaw)
     pts = [(sx, sy), *(vias or []), (x, y)]
     legs = [math.dist(p, q) for p, q in zip(pts, pts[1:], strict=False)]
     total = sum(legs) or 1.0

@@ -272,6 +272,9 @@ class SimRobot(Robot):
                 bx, by = (0.0, 0.0) if self.T_world_base is None else self.T_world_base.translation_m[:2]
                 if not SLIP_REACH_M[0] <= math.hypot(x - bx, y - by) <= SLIP_REACH_M[1]:
                     continue
+                below = self.world.top_object_at(x, y)
+                if below is not None and below.id != oid and below.kind != "tray":
+                    continue  # it falls to the table or a tray's floor, not to rest on another object's top
                 try:
                     self.world.move(oid, x, y, o.yaw + 0.3)
                 except SimError:

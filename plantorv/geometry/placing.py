@@ -231,11 +231,15 @@ def tray_candidates(tray: Tray, length_m: float, width_m: float, *, centre_first
     hv = max(tray.width_m / 2.0 - wall_m - half, 0.0)
     us = np.linspace(-hu, hu, max(2, int(2 * hu / SPOT_STEP_M) + 1)) if hu > 0 else np.zeros(1)
     vs = sorted(np.linspace(-hv, hv, max(2, int(2 * hv / SPOT_STEP_M) + 1)) if hv > 0 else np.zeros(1), key=abs)
-    if centre_first:
-        yield tray.cx, tray.cy  # the only object the plan puts here: the middle, away from every wall
+    slots = slot_centres(tray.length_m / 2.0 - wall_m, length_m, width_m)
+    if centre_first and not slots:
+        # The only object the plan puts here, in a tray with one cell for it: the middle, away from every
+        # wall. With cells for two, it takes the first cell all the same, so a later attempt (an object
+        # the first photo missed) still finds room beside it.
+        yield tray.cx, tray.cy
     # Slot centres first: objects stand well apart and off the walls, so a later photo separates them
     # and the tray keeps room for the next one. Then the fine grid.
-    for u in slot_centres(tray.length_m / 2.0 - wall_m, length_m, width_m):
+    for u in slots:
         p = ctr + u * ax
         yield float(p[0]), float(p[1])
     for u in us:

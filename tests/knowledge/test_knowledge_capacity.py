@@ -1,0 +1,59 @@
+"""Capacity (issue #14): the objects a goal sends into one tray are packed by execution's tray search
+before any plan; what does not fit is refused naming the tray and how many it holds."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+
+from plantorv.errors import GoalError
+from plantorv.io.scenefile import scene_from_dict
+from plantorv.knowledge.capacity import check_capacity
+from plantorv.knowledge.facts import build_state
+from plantorv.knowledge.goals import parse_instruction
+from tests.knowledge.knowledge_catalogue import block, scene, tray
+
+CUBE = (0.05, 0.05, 0.04)
+
+
+def _turned_tray(oid: str, color: str, xy: tuple[float, float]) -> dict[str, Any]:
+    t = tray(oid, color, xy)
+    t["size_m"] = [0.16, 0.12, 0.04]
+    t["position_base_m"] = [xy[0], xy[1], 0.02]
+    t["footprint_m"], t["footprint_yaw_rad"] = [0.16, 0.12], 0.0
+    return t
+
+
+def _scene(n_blocks: int, inside: int = 0) -> Any:
+    objs = [_turned_tray("t", "red", (0.30, 0.20)), tray("u", "blue", (0.30, -0.22))]
+    objs += [block(f"b{i}", "green", (0.15 + 0.07 * (i % 3), -0.02 + 0.08 * (i // 3)), size=CUBE) for i in range(n_blocks)]
+    objs += [block(f"i{i}", "white", (0.27 + 0.06 * i, 0.20), bottom=0.005, size=CUBE) for i in range(inside)]
+    return scene_from_dict(scene(objs))
+
+
+def test_more_than_the_floor_holds_is_refused_with_the_count() -> None:
+    sc = _scene(4)
+    state = build_state(sc)
+    goal = parse_instruction("put the green blocks in the red tray", state)
+    with pytest.raises(GoalError) as info:
+        check_capacity(sc, state, goal.atoms)
+    msg = str(info.value)
+    assert "red tray holds 2 of these 4 objects" in msg and "would not fit" in msg and "\n" not in msg
+
+
+def test_what_fits_passes() -> None:
+    sc = _scene(2)
+    state = build_state(sc)
+    check_capacity(sc, state, parse_instruction("put the green blocks in the red tray", state).atoms)
+
+
+def test_what_stays_in_the_tray_takes_its_room() -> None:
+    sc = _scene(2, inside=1)
+    state = build_state(sc)
+    goal = parse_instruction("put the green blocks in the red tray", state)
+    with pytest.raises(GoalError, match="holds 1 of these 2 objects .* beside what stays in it"):
+        check_capacity(sc, state, goal.atoms)
+    # Sent elsewhere by the same goal, it leaves room.
+    goal2 = parse_instruction("put the green blocks in the red tray and the white block in the blue tray", state)
+    check_capacity(sc, state, goal2.atoms)

@@ -7,8 +7,9 @@ largest first, among the tray's walls, what stays in it and every neighbour near
 fit is refused up front, naming the tray and how many it holds ("the blue tray holds 3 of these 4
 objects"), instead of failing at the last place with "no free spot".
 
-What stays: every object in the tray that the goal does not send elsewhere. Trays whose turn is
-unknown (no base-frame outline) are not checked here; ``room(T)`` and execution still are.
+What stays: every object in the tray that the goal does not send elsewhere, except, in a tray that
+starts full, the graspable ones the goal says nothing of (planning sets those aside on the table to make
+room, as it does for ``room(T)``). Trays whose turn is unknown (no base-frame outline) are not checked here; ``room(T)`` and execution still are.
 """
 
 from __future__ import annotations
@@ -94,10 +95,12 @@ def check_capacity(scene: Scene, state: SymbolicState, goal: Sequence[Atom]) -> 
     for tray_sym, entering in sorted(bound.items()):
         tray = scene_of[tray_sym]
         inside = [a.args[0] for a in state.atoms if a.predicate == "in" and a.args[1] == tray_sym]
-        # Everything in it that the goal does not send elsewhere stays (planning sets an object aside only
-        # when the tray starts full, so one that could leave is still counted).
+        # Everything in it that the goal does not send elsewhere stays, except that planning sets aside
+        # the graspable ones the goal says nothing of when the tray starts full (no room(T)).
+        full = Atom(predicate="room", args=(tray_sym,)) not in have
         staying = [s for s in inside if s not in entering
-                   and (s not in placed_by_goal or Atom(predicate="in", args=(s, tray_sym)) in goal)]
+                   and (Atom(predicate="in", args=(s, tray_sym)) in goal
+                        or s not in placed_by_goal and not (full and by_sym[s].graspable))]
         near = _near(scene, tray, {scene_of[s].id for s in entering} | {tray.id}
                      | {scene_of[s].id for s in inside if s not in staying})
         obstacles = [(scene_of[s], by_sym[s].type) for s in staying if s in scene_of] + near

@@ -123,7 +123,14 @@ def _check_poses(plan: Any, scene: Scene) -> None:
     through the safety limits and the arm's inverse kinematics."""
     from plantorv.execution.runner import check_reachable, dry_run
 
-    for action, prims in dry_run(plan, scene):
+    try:
+        previewed = dry_run(plan, scene)
+    except ExecutionError as exc:
+        # A place with no free spot or a grasp with no clear yaw later in the plan: execution stops there
+        # before that motion, and a replan from the photo taken then may find another way.
+        log.info("preview stops at %s; execution will stop there and replan", exc.one_line())
+        return
+    for action, prims in previewed:
         problems = check_reachable(prims)
         if problems:
             raise ExecutionError(f"goal unreachable for the arm: action a{action.index} {action.label()}: "

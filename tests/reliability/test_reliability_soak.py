@@ -4,7 +4,7 @@ in run.json — never a crash (exit 1), a traceback, or a run folder without an 
 
 The varied soak (issue #14) takes turns over four task kinds (:mod:`soak_tasks`: matching trays, one
 colour to a tray, stack one block on another, a tower of three) in paraphrased sentences, each on a
-random world it asks something of, with a grasp slip injected in every fourth run; it prints the
+random world it asks something of, with a grasp slip injected in one run of four (on each kind in turn); it prints the
 verified share per kind, the up-front refusals and every failure reason. ``make reliability`` runs 200
 (PLANTORV_RELIABILITY=1, or PLANTORV_SOAK_RUNS=N); ``make test`` runs one.
 """
@@ -78,7 +78,7 @@ def _reason_class(r: dict[str, Any]) -> str:
 def soak(root: Path, runs: int) -> list[dict[str, Any]]:
     results: list[dict[str, Any]] = []
     for i, (seed, task) in enumerate(varied_tasks(runs)):
-        inject = 1 if i % 4 == 3 else 0
+        inject = 1 if i % 4 == (i // 4) % 4 else 0  # one run in four, the task kind it falls on rotating
         print(f"soak {i + 1}/{runs}: seed {seed}, {task.kind}: {task.sentence!r}", flush=True)
         r = soak_run(root, seed=seed, inject=inject, instruction=task.sentence)
         r.update(kind=task.kind, sentence=task.sentence, refused=r["code"] == 2 and r["robot_calls"] == 0)

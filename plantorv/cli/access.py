@@ -25,8 +25,6 @@ def state_with_access(scene: Scene, state: Any) -> Any:
     from plantorv.execution.targets import Belief
     from plantorv.knowledge.access import with_access
 
-    if state.frame != "base":
-        return state
     belief = Belief.from_scene(scene, {}, state)
     poses = {o.symbol: belief.poses[o.scene_id] for o in state.objects if o.scene_id in belief.poses}
     return with_access(state, poses)

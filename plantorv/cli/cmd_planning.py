@@ -55,16 +55,15 @@ def _state_and_goal(scene_file: str, instruction: str | None, goal: str | None) 
     state = state_with_access(scene, build_state(scene))
     if goal is not None:
         g = Goal(instruction=instruction or "", atoms=_goal_atoms(goal), parser="atoms")
-        check_capacity(scene, state, g.atoms)
-        return state, g
-    if not instruction:
+    elif not instruction:
         raise InputError("give an instruction (e.g. \"put the red block in the red tray\") or --goal ATOMS",
                          field="instruction")
-    try:
-        from plantorv.knowledge.goals import parse_instruction
-    except ImportError as exc:
-        raise KnowledgeError(f"the instruction parser is not available ({exc}); pass --goal ATOMS instead") from exc
-    g = parse_instruction(instruction, state)
+    else:
+        try:
+            from plantorv.knowledge.goals import parse_instruction
+        except ImportError as exc:
+            raise KnowledgeError(f"the instruction parser is not available ({exc}); pass --goal ATOMS instead") from exc
+        g = parse_instruction(instruction, state)
     check_capacity(scene, state, g.atoms)
     return state, g
 

@@ -24,9 +24,15 @@ from plantorv.execution.clearance import (
 )
 from plantorv.execution.robot import GRIPPER_MAX_WIDTH_M
 from plantorv.execution.targets import Belief, ObjectPose
-from plantorv.geometry.grasping import PAD_EDGE_MARGIN_M, Grasp, find_grasp, grasp_shifts, hit_names  # noqa: F401
+from plantorv.geometry.grasping import (  # noqa: F401
+    PAD_EDGE_MARGIN_M,
+    Grasp,
+    find_grasp,
+    grasp_depth,
+    grasp_shifts,
+    hit_names,
+)
 from plantorv.geometry.placing import (  # noqa: F401  (the tray search is shared with knowledge's room(T))
-    FINGER_DEPTH_M,
     MIN_GRIP_MARGIN_M,
     SLOT_GAP_M,
     SPOT_STEP_M,
@@ -155,23 +161,27 @@ def table_spot(belief: Belief, symbol: str, reach: tuple[float, float], bottom_z
             cands.append((math.hypot(x - me.xy[0], y - me.xy[1]), x, y))
     cands.sort()
     search = _Search(belief, symbol, bottom_z, grasp_depth_m, (0.0, 0.0), reach[1])
+    rest = [p for p in belief.poses.values() if p.scene_id != me.scene_id]
+    clear_now: dict[str, bool] = {}  # neighbour → has a clear grasp with ``me`` lifted (the same for every spot)
     for _, x, y in cands:
         spot = search.try_spot(x, y, tool_yaw)
-        if spot is not None and not _hems(belief, me, spot, bottom_z):
+        if spot is not None and not _hems(me, spot, bottom_z, rest, clear_now):
             return spot
     raise ExecutionError(f"no free table spot within reach to put {symbol!r} down")
 
 
-def _hems(belief: Belief, me: ObjectPose, spot: Spot, bottom_z: float) -> bool:
-    """Would ``me`` put down at ``spot`` take away the last clear grasp of a neighbour? (An object moved
-    aside to free another must not be put back where it hemmed it in.)"""
+def _hems(me: ObjectPose, spot: Spot, bottom_z: float, rest: list[ObjectPose], clear_now: dict[str, bool]) -> bool:
+    """Would ``me`` put down at ``spot`` take away the last clear grasp of a neighbour in ``rest``? (An
+    object moved aside to free another must not be put back where it hemmed it in.) ``clear_now``
+    caches which neighbours have a clear grasp without ``me``."""
     moved = me.moved_to(spot.x, spot.y, bottom_z, spot.object_yaw)
-    rest = [p for p in belief.poses.values() if p.scene_id != me.scene_id]
     for q in rest:
         if q.kind == "tray" or math.hypot(q.xy[0] - spot.x, q.xy[1] - spot.y) > 0.15:
             continue
-        tip = q.top_m[2] - (min(FINGER_DEPTH_M, q.height_m / 2.0) if q.height_m > 0 else 0.0)
-        if find_grasp(q, rest, tip)[0] is not None and find_grasp(q, [*rest, moved], tip)[0] is None:
+        tip = q.top_m[2] - grasp_depth(q)
+        if q.scene_id not in clear_now:
+            clear_now[q.scene_id] = find_grasp(q, rest, tip)[0] is not None
+        if clear_now[q.scene_id] and find_grasp(q, [*rest, moved], tip)[0] is None:
             return True
     return False
 

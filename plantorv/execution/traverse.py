@@ -21,6 +21,7 @@ import numpy as np
 from plantorv.errors import ExecutionError
 from plantorv.execution.clearance import Obstacle, obstacles
 from plantorv.execution.targets import Belief, ObjectPose
+from plantorv.geometry.grasping import grasp_depth as geometry_grasp_depth
 from plantorv.sim.objects import Footprint
 
 if TYPE_CHECKING:
@@ -38,7 +39,7 @@ AROUND_MARGIN_M = 0.02  # between the tool's sweep and the tall object a detour 
 
 
 def grasp_depth(obj: ObjectPose, cfg: MotionConfig) -> float:
-    return min(cfg.finger_depth_m, obj.height_m / 2.0) if obj.height_m > 0 else 0.0
+    return geometry_grasp_depth(obj, cfg.finger_depth_m)
 
 
 def _sweep_half(belief: Belief, carried: ObjectPose | None) -> float:

@@ -17,6 +17,7 @@ from dataclasses import dataclass, replace
 from plantorv.geometry.placing import (
     ELONGATED_RATIO,
     FINGER_CLEARANCE_M,
+    FINGER_DEPTH_M,
     FINGER_PAD_WIDTH_M,
     GRIPPER_MAX_WIDTH_M,
     TRAY_WALL_M,
@@ -137,6 +138,11 @@ def grasp_shifts(along_m: float) -> list[float]:
     on the faces, which frees a grasp whose centred fingers would touch a neighbour at one end."""
     s = along_m / 2.0 - FINGER_PAD_WIDTH_M / 2.0 - PAD_EDGE_MARGIN_M
     return [0.0] if s < 0.002 else [0.0, s / 2.0, -s / 2.0, s, -s]
+
+
+def grasp_depth(p: ObjectPose, finger_depth_m: float = FINGER_DEPTH_M) -> float:
+    """How far below ``p``'s top the fingertips close: ``finger_depth_m``, at most half its height."""
+    return min(finger_depth_m, p.height_m / 2.0) if p.height_m > 0 else 0.0
 
 
 def find_grasp(me: ObjectPose, poses: Iterable[ObjectPose], tip_z: float, exclude: Sequence[str] = ()

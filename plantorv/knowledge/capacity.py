@@ -26,13 +26,6 @@ from plantorv.sim.objects import Footprint
 NEAR_M = 0.06  # neighbours this close to a tray's outline can touch the fingers over its rim
 
 
-def _outline(o: SceneObject, kind: str) -> tuple[Footprint, float] | None:
-    if o.position_base_m is None or o.size_m is None:
-        return None
-    (x, y, z), (sx, sy, sz) = o.position_base_m, o.size_m
-    return spots.object_outline((x, y), (sx, sy), o.footprint_m, o.footprint_yaw_rad, kind == "cylinder"), z + sz / 2.0
-
-
 def _footprint(o: SceneObject) -> tuple[float, float] | None:
     if o.footprint_m is not None:
         return max(o.footprint_m), min(o.footprint_m)
@@ -41,51 +34,43 @@ def _footprint(o: SceneObject) -> tuple[float, float] | None:
     return None
 
 
+def _area(o: SceneObject) -> float:
+    fp = _footprint(o)
+    return fp[0] * fp[1] if fp is not None else 0.0
+
+
 def fits(tray: SceneObject, entering: Sequence[SceneObject], obstacles: Sequence[tuple[SceneObject, str]]
          ) -> list[SceneObject] | None:
     """The entering objects the tray's floor takes, put down largest first (None: the tray's outline is
     unknown). ``obstacles``: what stays in or near the tray, with each one's kind."""
-    o = tray
-    if o.position_base_m is None or o.footprint_m is None or o.footprint_yaw_rad is None or o.size_m is None:
+    if tray.position_base_m is None or tray.footprint_m is None or tray.footprint_yaw_rad is None or tray.size_m is None:
         return None
-    (x, y, z), h = o.position_base_m, o.size_m[2]
-    t = placing.Tray(x, y, max(o.footprint_m), min(o.footprint_m), o.footprint_yaw_rad)
+    (x, y, z), h = tray.position_base_m, tray.size_m[2]
+    t = placing.Tray(x, y, max(tray.footprint_m), min(tray.footprint_m), tray.footprint_yaw_rad)
     floor_z = z - h / 2.0 + placing.TRAY_WALL_M
     obs: list[placing.Box] = list(spots.tray_obstacles(t, floor_z, z + h / 2.0))
-    for other, kind in obstacles:
-        s = _outline(other, kind)
-        if s is not None:
-            obs.append(placing.Box(*s))
-    order = sorted(entering, key=lambda e: -((fp := _footprint(e)) is not None and fp[0] * fp[1] or 0.0))
+    obs += [b for other, kind in obstacles if (b := spots.object_solid(other, kind)) is not None]
     taken: list[SceneObject] = []
-    for e in order:
+    for e in sorted(entering, key=lambda o: -_area(o)):
         fp = _footprint(e)
-        height = float(e.size_m[2]) if e.size_m is not None else None
         if fp is None:
             taken.append(e)  # no outline to pack: leave it to execution
             continue
-        long_m, short_m = fp
-        bottom = floor_z + placing.TRAY_DROP_M
-        tip = bottom + height - min(placing.FINGER_DEPTH_M, height / 2.0) if height else bottom
-        placed = None
-        for across, offset in spots.grips(fp):
-            held = placing.Held(long_m, short_m, False, across, offset, bottom, tip)
-            placed = placing.tray_search(t, held, obs, t.yaw_rad)
-            if placed is not None:
-                break
+        height = float(e.size_m[2]) if e.size_m is not None else None
+        placed = next((p for grip in spots.grips(fp) if (p := spots.tray_spot(t, floor_z, obs, fp, height, grip))), None)
         if placed is None:
             continue
         taken.append(e)
-        body = Footprint(placed.x, placed.y, long_m / 2.0, short_m / 2.0, placed.object_yaw, False)
-        obs.append(placing.Box(body, bottom + (height or 0.0)))
+        body = Footprint(placed.x, placed.y, fp[0] / 2.0, fp[1] / 2.0, placed.object_yaw, False)
+        obs.append(placing.Box(body, floor_z + placing.TRAY_DROP_M + (height or 0.0)))
     return taken
 
 
 def check_capacity(scene: Scene, state: SymbolicState, goal: Sequence[Atom]) -> None:
     """Raise a one-line :class:`GoalError` when a tray cannot hold what the goal sends into it."""
-    sym_of = {o.scene_id: o.symbol for o in state.objects}
     by_sym = {o.symbol: o for o in state.objects}
-    scene_of = {o.symbol: so for so in scene.objects if (o := by_sym.get(sym_of.get(so.id, ""))) is not None}
+    by_id = {so.id: so for so in scene.objects}
+    scene_of = {o.symbol: by_id[o.scene_id] for o in state.objects if o.scene_id in by_id}
     have = set(state.atoms)
     bound: dict[str, list[str]] = {}
     for a in goal:
@@ -104,7 +89,7 @@ def check_capacity(scene: Scene, state: SymbolicState, goal: Sequence[Atom]) -> 
         near = _near(scene, tray, {scene_of[s].id for s in entering} | {tray.id}
                      | {scene_of[s].id for s in inside if s not in staying})
         obstacles = [(scene_of[s], by_sym[s].type) for s in staying if s in scene_of] + near
-        got = fits(tray, [scene_of[s] for s in entering if s in scene_of], obstacles)
+        got = fits(tray, [scene_of[s] for s in entering], obstacles)
         if got is None or len(got) >= len(entering):
             continue
         left = sorted(s for s in entering if scene_of[s] not in got)

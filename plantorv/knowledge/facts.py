@@ -310,11 +310,11 @@ ROOM_NEAR_MM = 60  # objects this close to a tray's box can touch the fingers ov
 
 def _solid(o: SceneObject, kind: str) -> tuple[placing.Box, tuple[float, float, float, float]] | None:
     """An object's outline and top height (base frame), and its box (x0, y0, x1, y1)."""
-    if o.position_base_m is None or o.size_m is None:
+    solid = spots.object_solid(o, kind)
+    if solid is None or o.position_base_m is None or o.size_m is None:
         return None
-    (x, y, z), (sx, sy, sz) = o.position_base_m, o.size_m
-    outline = spots.object_outline((x, y), (sx, sy), o.footprint_m, o.footprint_yaw_rad, kind == "cylinder")
-    return placing.Box(outline, z + sz / 2.0), (x - sx / 2.0, y - sy / 2.0, x + sx / 2.0, y + sy / 2.0)
+    (x, y, _), (sx, sy, _) = o.position_base_m, o.size_m
+    return solid, (x - sx / 2.0, y - sy / 2.0, x + sx / 2.0, y + sy / 2.0)
 
 
 def _room_turned(t: ObjectFacts, other_trays: list[tuple[ObjectFacts, tuple[int, int, int], tuple[int, int, int]]],

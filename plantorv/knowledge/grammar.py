@@ -188,7 +188,7 @@ class Grammar:
         """
         texts = tuple(t.text for t in target)
         if rel == "to":  # "move X to T": into a tray, onto anything else (on a tray is in, below)
-            tray_words = {"tray", *(n for n, typ in TYPE_NOUNS.items() if typ == "tray")} | MATCH_WORDS
+            tray_words = {n for n, typ in TYPE_NOUNS.items() if typ == "tray"} | MATCH_WORDS
             rel = "in" if any(set(t.words) & tray_words for t in target) else "on"
         if rel == "in" and any(set(t.words) & MATCH_WORDS for t in target):
             colors = {w for t in target for w in t.words if w in COLORS}

@@ -43,6 +43,7 @@ import numpy as np
 
 from plantorv.geometry import placing
 from plantorv.geometry.placing import FINGER_PAD_WIDTH_M, FINGER_THICKNESS_M, TRAY_WALL_M
+from plantorv.model.scene import SceneObject
 from plantorv.sim.objects import Footprint
 
 # Each finger moves this far out to release (execution opens at least 10 mm wider than the object).
@@ -231,12 +232,20 @@ def room_in_tray(tray: placing.Tray, floor_z: float, others: Sequence[placing.So
     ``others`` are the obstacles around: the tray's own walls (see :func:`tray_obstacles`) and every
     object near it. Without a height the fingertips are taken to reach the floor (every obstacle counts).
     """
+    return all(tray_spot(tray, floor_z, others, footprint, height_m, grip, wall_m=wall_m) is not None
+               for grip in grips(footprint))
+
+
+def tray_spot(tray: placing.Tray, floor_z: float, others: Sequence[placing.Solid], footprint: tuple[float, float],
+              height_m: float | None, grip: tuple[float, float], *, wall_m: float = TRAY_WALL_M) -> placing.Placed | None:
+    """Where execution's tray search puts an object of ``footprint`` (long, short) and height, held by
+    ``grip`` (one of :func:`grips`), released :data:`~plantorv.geometry.placing.TRAY_DROP_M` above the floor."""
     long_m, short_m = max(footprint), min(footprint)
     bottom = floor_z + placing.TRAY_DROP_M
     tip = bottom + height_m - min(placing.FINGER_DEPTH_M, height_m / 2.0) if height_m else -math.inf
-    return all(placing.tray_search(tray, placing.Held(long_m, short_m, False, across, offset, bottom, tip), others,
-                                   tray.yaw_rad, wall_m=wall_m) is not None
-               for across, offset in grips(footprint))
+    across, offset = grip
+    return placing.tray_search(tray, placing.Held(long_m, short_m, False, across, offset, bottom, tip), others,
+                               tray.yaw_rad, wall_m=wall_m)
 
 
 def grips(footprint: tuple[float, float]) -> list[tuple[float, float]]:
@@ -256,6 +265,15 @@ def tray_obstacles(tray: placing.Tray, floor_z: float, rim_z: float, wall_m: flo
     """A tray's four walls up to its rim, and its floor, as obstacles."""
     walls, floor = placing.tray_walls(tray, wall_m)
     return [*(placing.Box(w, rim_z) for w in walls), placing.Box(floor, floor_z)]
+
+
+def object_solid(o: SceneObject, kind: str) -> placing.Box | None:
+    """An object's outline (:func:`object_outline`) and top height, base frame; None without a position."""
+    if o.position_base_m is None or o.size_m is None:
+        return None
+    (x, y, z), (sx, sy, sz) = o.position_base_m, o.size_m
+    return placing.Box(object_outline((x, y), (sx, sy), o.footprint_m, o.footprint_yaw_rad, kind == "cylinder"),
+                       z + sz / 2.0)
 
 
 def object_outline(center_xy: tuple[float, float], size_xy: tuple[float, float], footprint: tuple[float, float] | None,

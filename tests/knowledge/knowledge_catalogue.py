@@ -11,13 +11,26 @@ from __future__ import annotations
 import json
 import math
 import sys
+from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+if TYPE_CHECKING:
+    from plantorv.knowledge.state import SymbolicState
+
 HERE = Path(__file__).parent
 SCENES = HERE / "scenes"
+
+
+@cache
+def scene_state(name: str) -> SymbolicState:
+    """The symbolic state of fixture scene ``name`` (``scenes/<name>.json``), built once per session."""
+    from plantorv.io.scenefile import load_scene
+    from plantorv.knowledge.facts import build_state
+
+    return build_state(load_scene(SCENES / f"{name}.json"))
 
 TRAY = (0.20, 0.15, 0.05)
 BLOCK = (0.04, 0.04, 0.04)

@@ -11,19 +11,14 @@ from plantorv.errors import (
     GoalError,
     UnknownWordError,
 )
-from plantorv.io.scenefile import load_scene
 from plantorv.knowledge.facts import build_state
 from plantorv.knowledge.goals import parse_instruction
 from plantorv.knowledge.state import SymbolicState
-from tests.knowledge.knowledge_catalogue import SCENES
-
-_STATES: dict[str, SymbolicState] = {}
+from tests.knowledge.knowledge_catalogue import scene_state
 
 
 def state(name: str) -> SymbolicState:
-    if name not in _STATES:
-        _STATES[name] = build_state(load_scene(SCENES / f"{name}.json"))
-    return _STATES[name]
+    return scene_state(name)
 
 
 PAPER_SORT = (

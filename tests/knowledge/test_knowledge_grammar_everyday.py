@@ -7,19 +7,14 @@ from __future__ import annotations
 import pytest
 
 from plantorv.errors import AmbiguousReferenceError, GoalError, UnknownWordError
-from plantorv.io.scenefile import load_scene
 from plantorv.knowledge.facts import build_state
 from plantorv.knowledge.goals import parse_instruction
 from plantorv.knowledge.state import SymbolicState
-from tests.knowledge.knowledge_catalogue import SCENES
-
-_STATES: dict[str, SymbolicState] = {}
+from tests.knowledge.knowledge_catalogue import scene_state
 
 
 def state(name: str) -> SymbolicState:
-    if name not in _STATES:
-        _STATES[name] = build_state(load_scene(SCENES / f"{name}.json"))
-    return _STATES[name]
+    return scene_state(name)
 
 
 MATCHED = ["in(blue_block_1,blue_tray)", "in(blue_block_2,blue_tray)", "in(red_block_1,red_tray)", "in(red_block_2,red_tray)"]
@@ -118,7 +113,6 @@ def test_without_an_llm_the_unreadable_part_is_quoted() -> None:
 
 def test_a_bare_colour_in_a_tower_is_of_the_kind_of_the_other_items() -> None:
     from plantorv.io.scenefile import scene_from_dict
-    from plantorv.knowledge.facts import build_state
     from tests.knowledge.knowledge_catalogue import block, obj, scene, tray
 
     s = build_state(scene_from_dict(scene([

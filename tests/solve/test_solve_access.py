@@ -56,10 +56,8 @@ def test_the_neighbour_steps_aside_first_and_the_task_verifies(freed_run: tuple[
 
 
 def test_the_neighbour_is_not_put_back_where_it_hemmed_the_object(freed_run: tuple[int, Path]) -> None:
-    from plantorv.sim.world import World as W
-
     _code, out = freed_run
-    after = W.load(out / "world_after.json")
+    after = World.load(out / "world_after.json")
     white, orange = after.get("white_block"), after.get("orange_block")
     assert orange.support == "orange_tray" and white.support == "table"
     assert abs(white.y - (-0.02 + BLOCK[1] / 2 + GAP_M + NEIGHBOUR[1] / 2)) > 0.005 or abs(white.x - 0.22) > 0.005

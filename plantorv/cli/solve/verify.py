@@ -10,13 +10,9 @@ from __future__ import annotations
 
 from collections import Counter, defaultdict
 
-from plantorv.knowledge.state import Atom, ObjectSymbol, SymbolicState
-
-ClassKey = tuple[str, str, str]
-
-
-def class_key(o: ObjectSymbol) -> ClassKey:
-    return ((o.tag or "").strip().lower(), o.type, o.color or "")
+from plantorv.knowledge.state import Atom, SymbolicState
+from plantorv.knowledge.track import ClassKey
+from plantorv.knowledge.track import class_of as class_key
 
 
 def _arg_key(state: SymbolicState, sym: str) -> ClassKey | str:

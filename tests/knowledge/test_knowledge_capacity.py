@@ -57,3 +57,17 @@ def test_what_stays_in_the_tray_takes_its_room() -> None:
     # Sent elsewhere by the same goal, it leaves room.
     goal2 = parse_instruction("put the green blocks in the red tray and the white block in the blue tray", state)
     check_capacity(sc, state, goal2.atoms)
+
+
+def test_the_cli_refuses_an_overfull_tray_in_one_line(tmp_path: Any, cli: Any) -> None:
+    import json
+
+    from plantorv.io.scenefile import scene_to_json
+    from tests.conftest import assert_error_line
+
+    path = tmp_path / "scene.json"
+    path.write_text(scene_to_json(_scene(4)))
+    r = cli("pddl", path, "put the green blocks in the red tray", "-o", tmp_path / "pddl")
+    assert_error_line(r, "red tray holds 2 of these 4 objects")
+    assert not (tmp_path / "pddl").exists()
+    assert json.loads(path.read_text())["objects"]  # the input is left as it was

@@ -150,20 +150,24 @@ def region_spot(belief: Belief, symbol: str, region: str, bottom_z: float, grasp
     return spot
 
 
-def table_spot(belief: Belief, symbol: str, reach: tuple[float, float], bottom_z: float, grasp_depth_m: float, tool_yaw: float) -> Spot:
-    """A table spot within the reach band, nearest to where the object was."""
+def table_spot(belief: Belief, symbol: str, reach: tuple[float, float], bottom_z: float, grasp_depth_m: float, tool_yaw: float,
+               comfort_m: float | None = None) -> Spot:
+    """A table spot within the reach band, nearest to where the object was; spots within ``comfort_m`` of
+    the base first (an object put aside may later go onto a tower, which the arm reaches high only nearer
+    its base)."""
     me = belief.pose_of(symbol)
     r_me = max(me.length_m, me.width_m) / 2.0
-    cands: list[tuple[float, float, float]] = []
+    cands: list[tuple[bool, float, float, float]] = []
     for r in np.arange(reach[0] + r_me, reach[1] - r_me + 1e-9, 0.01):
+        far = comfort_m is not None and r > comfort_m
         for a in np.linspace(-math.pi / 2, math.pi / 2, max(9, int(math.pi * r / 0.01))):
             x, y = float(r * math.cos(a)), float(r * math.sin(a))
-            cands.append((math.hypot(x - me.xy[0], y - me.xy[1]), x, y))
+            cands.append((far, math.hypot(x - me.xy[0], y - me.xy[1]), x, y))
     cands.sort()
     search = _Search(belief, symbol, bottom_z, grasp_depth_m, (0.0, 0.0), reach[1])
     rest = [p for p in belief.poses.values() if p.scene_id != me.scene_id]
     clear_now: dict[str, bool] = {}  # neighbour → has a clear grasp with ``me`` lifted (the same for every spot)
-    for _, x, y in cands:
+    for _, _, x, y in cands:
         spot = search.try_spot(x, y, tool_yaw)
         if spot is not None and not _hems(me, spot, bottom_z, rest, clear_now):
             return spot

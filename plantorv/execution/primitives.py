@@ -35,6 +35,9 @@ ROBOTIQ_2F85_TCP_OFFSET_M = 0.174
 
 class MotionConfig(Frozen):
     transit_z_m: float = 0.16  # height of every traverse (a UR3 with a 2F-85 reaches 0.45 m out at this height)
+    # Within this radius it reaches 0.27 m high (0.39 m out at 0.25 m, 0.31 m at 0.30 m, top-down): objects
+    # put aside on the table go here first, so lifting them onto a tower later stays within reach.
+    stack_reach_m: float = 0.36
     approach_m: float = 0.08  # start of the straight vertical part above the target
     finger_depth_m: float = FINGER_DEPTH_M  # how far below an object's top the fingertips close
     place_gap_m: float = 0.004  # release this far above the support (blocks, table)
@@ -192,7 +195,7 @@ def place_target(belief: Belief, step: MotionStep, cfg: MotionConfig, tool_yaw: 
         what = f"in region {target}"
     elif kind == "table" or (kind is None and target is None):
         bottom = cfg.place_gap_m
-        spot = placement.table_spot(belief, step.object, cfg.reach_m, bottom, depth, tool_yaw)
+        spot = placement.table_spot(belief, step.object, cfg.reach_m, bottom, depth, tool_yaw, cfg.stack_reach_m)
         what = "on a free table spot"
     else:
         raise ExecutionError(f"place step for {step.object!r} has target {target!r} of kind {kind!r}, which execution cannot resolve")

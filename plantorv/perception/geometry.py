@@ -20,6 +20,11 @@ TOP_BAND_M = 0.006  # points within this of the top height belong to the top fac
 TOP_PERCENTILE = 95.0
 TOP_REFINE_M = 0.005
 LOW_PERCENTILE = 2.0
+# Heights are binned this finely to find where the object's body ends below: a run of nearly empty bins
+# this tall separates it from stray points under it (table pixels caught at a top face's far edge).
+LOW_BIN_M = 0.005
+LOW_GAP_M = 0.015
+LOW_EMPTY_SHARE = 0.005
 
 
 @dataclass(frozen=True, slots=True)
@@ -74,6 +79,27 @@ def _rect(ab: np.ndarray) -> tuple[tuple[float, float], tuple[float, float], flo
     return (float(mid[0]) / 1000.0, float(mid[1]) / 1000.0), (float(w) / 1000.0, float(h) / 1000.0), float(ang), fill
 
 
+def _low(hv: np.ndarray, top: float) -> float:
+    """The lowest visible height of the object's body (robust): the low percentile of the heights above
+    the first gap of ``LOW_GAP_M`` with (almost) no points, walking down from the top. Without a gap it is
+    the low percentile of them all, so an object seen down to its foot keeps its foot."""
+    edges = np.arange(min(float(hv.min()), top) - LOW_BIN_M, top + 2 * LOW_BIN_M, LOW_BIN_M)
+    hist, _ = np.histogram(hv, bins=edges)
+    empty = hist <= max(2, LOW_EMPTY_SHARE * hv.size)
+    need = round(LOW_GAP_M / LOW_BIN_M)
+    run = 0
+    for i in range(hist.size - 1, -1, -1):
+        if edges[i] > top:
+            continue
+        run = run + 1 if empty[i] else 0
+        if run >= need:
+            body = hv[hv >= edges[i + need]]
+            if body.size >= 5:
+                return float(np.percentile(body, LOW_PERCENTILE))
+            break
+    return float(np.percentile(hv, LOW_PERCENTILE))
+
+
 def measure(points: np.ndarray, plane: Plane, tray: bool = False, extra_ab: np.ndarray | None = None) -> Measure | None:
     """``points``: (N, 3) valid camera points of one object. None when there are too few.
 
@@ -90,7 +116,7 @@ def measure(points: np.ndarray, plane: Plane, tray: bool = False, extra_ab: np.n
     # percentile alone has (+2 sigma at the 95th).
     rough = float(np.percentile(hv, TOP_PERCENTILE))
     top = float(np.median(hv[hv >= rough - TOP_REFINE_M]))
-    low = float(np.percentile(hv, LOW_PERCENTILE))
+    low = _low(hv, top)
     ab = q[:, :2]
     # Drop the lowest sliver: mixed pixels at the foot of an object smear onto the table.
     body = ab[hv > low + 0.2 * (top - low)] if tray is False and (top - low) > 0.01 else ab
@@ -125,6 +151,29 @@ def rect_contains(m: Measure, ab: tuple[float, float], margin: float = 0.0) -> b
     dx, dy = ab[0] - m.center_ab[0], ab[1] - m.center_ab[1]
     u, v = c * dx + s * dy, -s * dx + c * dy
     return abs(u) <= m.size_ab[0] / 2 + margin and abs(v) <= m.size_ab[1] / 2 + margin
+
+
+def rect_polygon(m: Measure, away_ab: tuple[float, float] | None = None) -> np.ndarray:
+    """(4 or more, 2) corners of ``m``'s footprint rectangle; with ``away_ab`` (a unit direction in the
+    plane) the rectangle is swept along it until the footprint is as deep as it is wide: the extent of an
+    object that shows only the faces turned to the camera."""
+    corners = box_corners(m, 0.0, 0.0)[::2, :2][[0, 1, 3, 2]]  # round the rectangle
+    if away_ab is None:
+        return corners
+    depth = max(m.size_ab) - min(m.size_ab)
+    swept = np.concatenate([corners, corners + depth * np.asarray(away_ab, dtype=float)])
+    return swept[cv2.convexHull(swept.astype(np.float32), returnPoints=False).ravel()]
+
+
+def polygon_overlap(a: np.ndarray, b: np.ndarray) -> float:
+    """Share of convex polygon ``a``'s area (plane metres) that convex polygon ``b`` covers (0..1)."""
+    pa = np.ascontiguousarray(a * 1000.0, dtype=np.float32)
+    pb = np.ascontiguousarray(b * 1000.0, dtype=np.float32)
+    area = float(cv2.contourArea(pa))
+    if area <= 0:
+        return 0.0
+    inter, _ = cv2.intersectConvexConvex(pa, pb)
+    return float(min(1.0, inter / area))
 
 
 def box_corners(m: Measure, bottom: float, top: float) -> np.ndarray:

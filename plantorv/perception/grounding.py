@@ -45,7 +45,9 @@ from plantorv.perception.geometry import (
     box_corners,
     from_plane_frame,
     measure,
+    polygon_overlap,
     rect_contains,
+    rect_polygon,
     to_plane_frame,
 )
 from plantorv.perception.registration import ray_grid
@@ -54,6 +56,12 @@ DEPTH_METHODS = ("mask-median", "bbox-center")
 MAD_SCALE_MM = 25.0
 SUPPORT_TOLERANCE_M = 0.01
 TOP_EDGE_BAND_M = 0.005
+# A block resting on another: the upper one's lowest visible point lies no more than STACK_GAP_M below
+# the lower one's visible top and no more than STACK_HIDDEN_M above it, and its footprint covers at least
+# STACK_OVERLAP of what is seen of the lower one's.
+STACK_GAP_M = 0.012
+STACK_HIDDEN_M = 0.03
+STACK_OVERLAP = 0.3
 
 
 @dataclass(frozen=True, slots=True)
@@ -148,27 +156,58 @@ def ground(ctx: FrameContext, segments: list[Segment], depth_method: str = "mask
     return [_finish(g, seg, first, plane, rig.color, rig.T_base_camera) for g, seg in first]
 
 
+def _rests_on(o: Measure, g: Measure, away_ab: tuple[float, float]) -> bool:
+    """Does ``o`` stand on ``g`` with ``g``'s top face hidden under it? ``o``'s lowest visible point is at
+    ``g``'s top (or above it: the overhang of a wider ``o`` hides the top of ``g``'s front faces from a
+    camera looking down at 35-60°) and its footprint covers part of ``g``'s. A block under one as large or
+    larger shows only its front faces, a strip that holds neither ``o``'s centre nor its own, so ``g``'s
+    footprint is taken to reach away from the camera (``away_ab``) as deep as it is wide."""
+    gap = o.low_m - g.top_m
+    if not (-STACK_GAP_M <= gap <= STACK_HIDDEN_M and o.top_m > g.top_m + STACK_GAP_M):
+        return False
+    return polygon_overlap(rect_polygon(g, away_ab), rect_polygon(o)) >= STACK_OVERLAP
+
+
+def _away(plane: Plane, m: Measure) -> tuple[float, float]:
+    """Unit direction in the plane from the camera's foot to ``m``'s footprint centre."""
+    cam = to_plane_frame(np.zeros((1, 3)), plane)[0, :2]
+    d = np.asarray(m.center_ab) - cam
+    n = float(np.hypot(*d))
+    return (float(d[0] / n), float(d[1] / n)) if n > 1e-9 else (0.0, 0.0)
+
+
 def _extend_supports(ctx: FrameContext, items: list[tuple[Grounded, Segment]], plane: Plane
                      ) -> list[tuple[Grounded, Segment]]:
     """An object with another resting on it has the far part of its top face hidden: its footprint is
-    re-measured including the corners of what it supports."""
+    re-measured including the corners of what it supports. Done from the top of a stack down, so the
+    middle block of a tower lends its widened footprint to the one below."""
     out = list(items)
-    for i, (g, seg) in enumerate(items):
-        if g.measure is None or seg.kind_hint == "tray":
-            continue
-        corners = []
-        for o, oseg in items:
+    order = sorted((i for i, (g, seg) in enumerate(items) if g.measure is not None and seg.kind_hint != "tray"),
+                   key=lambda i: -items[i][0].measure.top_m)  # type: ignore[union-attr]
+    for i in order:
+        g, seg = out[i]
+        gm = g.measure
+        assert gm is not None
+        corners, contact = [], []
+        for j in order:
+            o = out[j][0]
             om = o.measure
-            if o is g or om is None or oseg.kind_hint == "tray":
+            if j == i or om is None:
                 continue
-            if abs(_support_height(o, items) - g.measure.top_m) < SUPPORT_TOLERANCE_M and rect_contains(
-                g.measure, om.center_ab, margin=0.005
-            ):
+            on_top = abs(_support_height(o, out) - gm.top_m) < SUPPORT_TOLERANCE_M and rect_contains(
+                gm, om.center_ab, margin=0.005)
+            hidden = _rests_on(om, gm, _away(plane, gm))
+            if on_top or hidden:
                 corners.append(box_corners(om, 0.0, 0.0)[::2, :2])
+            if hidden and not on_top:
+                contact.append(om.low_m)
         if corners:
             pts = ctx.points_camera[seg.mask]
             pts = pts[np.isfinite(pts).all(axis=1)]
-            m2 = measure(pts, plane, extra_ab=np.concatenate(corners))
+            m2 = measure(pts, plane, extra_ab=np.concatenate(corners)) or gm
+            if contact and min(contact) > m2.top_m:
+                # The top face is under what rests on it: it is where that object's sides end.
+                m2 = replace(m2, top_m=min(contact))
             out[i] = (replace(g, measure=m2), seg)
     return out
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from plantorv.errors import SimError
 from plantorv.sim.markers import BASE_MARKER_XY, WORLD_MARKER_XY
-from plantorv.sim.objects import PALETTE, Kind, SimObject
+from plantorv.sim.objects import PALETTE, Footprint, Kind, SimObject
 from plantorv.sim.world import World
 
 DEFAULT_DEMO = "trays"
@@ -131,12 +131,26 @@ _EXTRAS: tuple[tuple[str, Kind, tuple[str, ...], tuple[float, float], tuple[floa
 _MARKER_KEEPOUT_M = 0.035
 
 
+# Where the simulated UR3's fingertips wait at its home pose (execution.kinematics.UR3_HOME_Q with the
+# 2F-85; a test keeps the two in step). Nothing taller than the fingertips stands within the open
+# gripper's reach of that point: the arm would start inside it.
+HOME_TOOL_XY = (0.2672, 0.1123)
+HOME_TOOL_Z = 0.138
+_HOME_KEEPOUT_M = 0.075
+
+
+def _in_home_way(fp: Footprint, top_z: float) -> bool:
+    return top_z > HOME_TOOL_Z - 0.02 and fp.contains_point(*HOME_TOOL_XY, tol=_HOME_KEEPOUT_M)
+
+
 def _clear_spot(world: World, o: SimObject, x: float, y: float, yaw: float, clearance: float) -> bool:
     moved = o.model_copy(update={"x": x, "y": y, "yaw": yaw})
     fp = moved.footprint()
     for mx, my in (BASE_MARKER_XY, WORLD_MARKER_XY):
         if fp.contains_point(mx, my, tol=_MARKER_KEEPOUT_M):
             return False
+    if _in_home_way(fp, o.size_m[2]):
+        return False
     return not any(fp.overlaps(other.footprint(), clearance) for other in world.placed)
 
 
@@ -206,8 +220,12 @@ def _onto_stack(rng: np.random.Generator, w: World, blk: SimObject) -> bool:
     if not tops:
         return False
     base = tops[int(rng.integers(len(tops)))]
+    x, y = base.x + rng.uniform(-0.004, 0.004), base.y + rng.uniform(-0.004, 0.004)
+    yaw = base.yaw + rng.uniform(-0.2, 0.2)
+    if _in_home_way(blk.model_copy(update={"x": x, "y": y, "yaw": yaw}).footprint(), base.top_z + blk.size_m[2]):
+        return False
     try:
-        w.add(blk, base.x + rng.uniform(-0.004, 0.004), base.y + rng.uniform(-0.004, 0.004), base.yaw + rng.uniform(-0.2, 0.2))
+        w.add(blk, x, y, yaw)
         return True
     except SimError:
         return False

@@ -310,3 +310,20 @@ def test_the_fingers_open_above_the_target_not_beside_a_bottle_at_the_start() ->
     first_grip = next(i for i, c in enumerate(robot.commands) if c.startswith("gripper"))
     assert first_grip > 0 and robot.commands[first_grip - 1].startswith("moveL")  # moved away before opening
     assert robot.commands[0].startswith("moveL")
+
+
+def test_a_block_put_aside_goes_where_the_arm_can_later_lift_it_onto_a_tower() -> None:
+    # Random world 40037: a block unstacked near the edge of reach was put down beside where it stood,
+    # 0.41 m out, where the UR3 cannot lift it to a tower's height afterwards.
+    w = World(name="aside")
+    w.add(block("a", "yellow", 0.15, -0.39, size=0.05))
+    w.add(block("b", "pink", 0.15, -0.39, size=0.04))
+    w.add(block("c", "purple", 0.25, 0.10, size=0.05))
+    assert w.get("b").support == "a"
+    cfg = MotionConfig()
+    plan = Plan(domain="stacking", actions=(_move(0, "b", "", "table"),), state=symbolic(w))
+    report = execute_plan(plan, scene_from_world(w), SimRobot(w), speed=0.25, motion=cfg)
+    assert report.success, report.summary()
+    b = w.get("b")
+    assert b.support == "table" and math.hypot(b.x, b.y) <= cfg.stack_reach_m + 1e-6
+    assert math.hypot(b.x - 0.15, b.y + 0.39) < 0.12  # still near where it was

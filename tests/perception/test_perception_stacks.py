@@ -62,3 +62,60 @@ def test_the_colour_attribute_agrees_with_the_tag() -> None:
     sc, scene = perceive_world(random_world(4, 1), 1.0, seed=4)
     low = next(scene.get(m.pred_id) for m in sc.matches if m.gt_id == "white_block" and m.pred_id)
     assert low.tag == "white block" and low.attributes.color == "white", (low.tag, low.attributes, low.description)
+
+
+def _on_pairs(w: World, scale: float) -> tuple[set[tuple[str, str]], dict[str, tuple[float, float]]]:
+    """The derived on(A, B) pairs and each block's base-frame bottom and top, by ground-truth id (every
+    block of these worlds has its own colour, which names it)."""
+    from plantorv.knowledge.facts import build_state
+
+    _, scene = perceive_world(w, scale, seed=5)
+    by_colour = {o.color: o.id for o in w.placed}
+    state = build_state(scene)
+    gt = {o.symbol: by_colour.get(scene.get(o.scene_id).attributes.color or "", "?") for o in state.objects}
+    pairs = {(gt[a.args[0]], gt[a.args[1]]) for a in state.atoms if a.predicate == "on"}
+    z = {}
+    for o in scene.objects:
+        if o.position_base_m and o.size_m:
+            c, h = o.position_base_m[2], o.size_m[2]
+            z[by_colour.get(o.attributes.color or "", "?")] = (c - h / 2, c + h / 2)
+    return pairs, z
+
+
+@pytest.mark.parametrize(("low_side", "high_side"), [(0.05, 0.05), (0.038, 0.055)])
+def test_a_block_whose_top_the_one_on_it_hides_still_carries_it(low_side: float, high_side: float) -> None:
+    # Random worlds 40090 and 40019: under a block as wide or wider, the lower one shows only its front
+    # faces, a strip that holds neither the upper block's centre nor its own; the upper block was then
+    # measured down to the table and read as standing there.
+    w = World(name="hidden-top")
+    w.add(_block("low", "green", low_side, 0.05), 0.30, 0.10, 0.1)
+    w.add(_block("high", "blue", high_side, 0.055), 0.301, 0.10, 0.15)
+    w.add(_block("other", "red", 0.04, 0.04), 0.30, -0.12, 0.0)
+    pairs, z = _on_pairs(w, 1.0)
+    assert pairs == {("high", "low")}, pairs
+    assert z["low"][0] == pytest.approx(0.0, abs=0.006) and z["low"][1] == pytest.approx(0.05, abs=0.008)
+    assert z["high"][0] == pytest.approx(0.05, abs=0.008) and z["high"][1] == pytest.approx(0.105, abs=0.006)
+
+
+def test_a_tower_of_three_under_wide_blocks_is_three_on_pairs() -> None:
+    w = World(name="tower3")
+    w.add(_block("a", "blue", 0.04, 0.04), 0.22, 0.03, 0.0)
+    w.add(_block("b", "brown", 0.04, 0.04), 0.221, 0.03, 0.05)
+    w.add(_block("c", "green", 0.055, 0.06), 0.22, 0.031, 0.1)
+    w.add(_block("other", "red", 0.04, 0.04), 0.30, -0.12, 0.0)
+    pairs, z = _on_pairs(w, 1.0)
+    assert pairs == {("b", "a"), ("c", "b")}, pairs
+    assert z["c"][1] == pytest.approx(0.14, abs=0.006)
+
+
+def test_a_small_block_on_a_tower_is_on_it_not_a_tall_block_on_the_table() -> None:
+    # Random world 40003: table pixels caught at the far edge of the top block's face put its lowest
+    # visible point on the table, so it was measured as a 15 cm block standing there.
+    w = World(name="small-top")
+    w.add(_block("a", "orange", 0.058, 0.06), 0.114, -0.289, 0.0)
+    w.add(_block("b", "green", 0.052, 0.057), 0.114, -0.288, 0.1)
+    w.add(_block("c", "white", 0.034, 0.035), 0.114, -0.291, 0.2)
+    w.add(_block("other", "red", 0.04, 0.04), 0.30, -0.12, 0.0)
+    pairs, z = _on_pairs(w, 1.0)
+    assert pairs == {("b", "a"), ("c", "b")}, pairs
+    assert z["c"][0] == pytest.approx(0.117, abs=0.008)

@@ -213,3 +213,20 @@ def test_random_moves_keep_the_world_consistent(moves: list[tuple[int, float, fl
         assert w.problems(check_reach=False) == []
         top = w.top_object_at(x, y)
         assert top is not None and (top.id == moved.id or moved.kind == "tray")
+
+
+def test_random_worlds_leave_the_home_pose_free() -> None:
+    """The arm starts at its home pose: nothing taller than its fingertips may stand within the open
+    gripper's reach of them, or the first move would start inside an object."""
+    import numpy as np
+
+    from plantorv.execution import kinematics
+    from plantorv.execution.primitives import MotionConfig, tool_transform
+    from plantorv.sim.scenes import HOME_TOOL_XY, HOME_TOOL_Z
+
+    tcp = kinematics.forward(np.array(kinematics.UR3_HOME_Q), tool_transform(MotionConfig()))[:3, 3]
+    assert math.dist(tcp[:2], HOME_TOOL_XY) < 0.002 and abs(tcp[2] - HOME_TOOL_Z) < 0.002
+    for seed in range(40000, 40080):
+        for o in random_world(seed).placed:
+            if o.top_z > HOME_TOOL_Z - 0.02:
+                assert not o.footprint().contains_point(*HOME_TOOL_XY, tol=0.07), (seed, o.id)

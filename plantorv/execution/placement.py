@@ -159,7 +159,7 @@ def table_spot(belief: Belief, symbol: str, reach: tuple[float, float], bottom_z
     r_me = max(me.length_m, me.width_m) / 2.0
     cands: list[tuple[bool, float, float, float]] = []
     for r in np.arange(reach[0] + r_me, reach[1] - r_me + 1e-9, 0.01):
-        far = comfort_m is not None and r > comfort_m
+        far = comfort_m is not None and float(r) > comfort_m
         for a in np.linspace(-math.pi / 2, math.pi / 2, max(9, int(math.pi * r / 0.01))):
             x, y = float(r * math.cos(a)), float(r * math.sin(a))
             cands.append((far, math.hypot(x - me.xy[0], y - me.xy[1]), x, y))

@@ -119,3 +119,20 @@ def test_a_small_block_on_a_tower_is_on_it_not_a_tall_block_on_the_table() -> No
     pairs, z = _on_pairs(w, 1.0)
     assert pairs == {("b", "a"), ("c", "b")}, pairs
     assert z["c"][0] == pytest.approx(0.117, abs=0.008)
+
+
+def test_a_wider_block_on_a_narrower_one_of_its_colour_is_two_objects() -> None:
+    # Random world 40018: the upper purple block hides the lower one's top face entirely, so no second
+    # top face shows; the outline still steps out where the upper block starts. (Full resolution only: at
+    # half resolution the outline's width per 5 mm band is too coarse to call the upper part flat.)
+    scale = 1.0
+    w = World(name="overhang")
+    w.add(_block("base", "blue", 0.04, 0.036), 0.08, 0.16, 0.0)
+    w.add(SimObject(id="low", name="purple block", kind="block", color="purple", rgb=PALETTE["purple"],
+                    size_m=(0.041, 0.035, 0.048), x=0.0, y=0.0), 0.08, 0.16, 0.1)
+    w.add(SimObject(id="high", name="purple block", kind="block", color="purple", rgb=PALETTE["purple"],
+                    size_m=(0.058, 0.047, 0.06), x=0.0, y=0.0), 0.078, 0.163, 0.15)
+    w.add(_block("other", "red", 0.04, 0.04), 0.30, -0.12, 0.0)
+    tags, n = _perceive(w, scale)
+    assert n == 4, tags
+    assert tags["high"] == "purple block" and tags["low"] == "purple block", tags

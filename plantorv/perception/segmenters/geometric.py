@@ -15,8 +15,8 @@
 5. **Trays** (:mod:`geometric_trays`, :mod:`plantorv.perception.hollow`): a rim enclosing a low floor, or
    a shallow mask whose rim lines its footprint round a level floor, is a tray; rim pieces an occluder
    cut off rejoin it, objects standing on its floor are cut out (:mod:`geometric_instray`).
-6. **Stacks of one colour** are cut where a second top face shows a block's height below the first
-   (:mod:`geometric_stacks`); **specks** too small to be objects join a neighbour or vanish.
+6. **Stacks of one colour** are cut where a second top face shows a block's height below the first, or
+   where the outline steps out under a wider upper block (:mod:`geometric_stacks`); **specks** too small to be objects join a neighbour or vanish.
 7. **Thin objects** lying on the table are found by colour contrast (:mod:`plantorv.perception.thin`).
 8. **Outlines** from colour (:mod:`plantorv.perception.refine`): each mask's hull, reaching down to where
    it meets the table, is filled with what looks like the object and trimmed of what looks like the

@@ -8,6 +8,11 @@ form two such levels (each a sizeable patch, the lower at least a block's height
 a block's height apart) is cut by height: points up to the lower level (its top face and side faces) are
 the lower object, the rest the upper one. Levels are found on a 5 mm height histogram of the
 upward-facing points. Trays are left alone (their floor and rim are two levels by design).
+
+A wider block on a narrower one shows no lower top face at all. Its outline, measured across the line of
+sight per 5 mm of height, steps out where the upper block starts: a mask whose upper part is markedly wider
+than anything just below it, keeps one width up to a level top face, and is a block's height tall on both
+sides is cut there (:func:`overhang_cut`). An open cup flares the same way but ends in a rim, not a lid.
 """
 
 from __future__ import annotations
@@ -29,6 +34,18 @@ FACE_MIN_LONG_M = 0.04  # the lower top face is at least this long (a block top,
 FACE_SHARE = 0.02  # ... and shows this share of the upper part's pixels ...
 FACE_WIDE_M = 0.06  # ... or is this long
 FACE_MIN_PX = 25  # scattered up-facing points (inside a mug) are no face
+# A wider block on a narrower one of the same colour hides the lower top face entirely; its outline still
+# steps out where the upper one starts. Seen across the line of sight, the part above is at least
+# STEP_WIDER_M wider than anything in the STEP_BAND_M below, keeps its width to within STEP_FLAT_M up to
+# its top, and both parts are MIN_GAP_M tall.
+STEP_WIDER_M = 0.012
+STEP_FLAT_M = 0.006
+STEP_BAND_M = 0.02
+STEP_SIDE_M = 0.004  # ... and on each side by this much (a block in front would hide one side only)
+# ... and the upper part ends in a level top face: this share of its points lie within TOP_BAND_M of its top
+# (a block's lid, ~0.37 seen at 45°; an open cup's rim and inside, which flares the same way, ~0.18).
+STEP_TOP_SHARE = 0.25
+TOP_BAND_M = 0.006
 
 
 def up_facing(points: np.ndarray, plane: Plane, k: int) -> np.ndarray:
@@ -103,6 +120,83 @@ def _beside(upper: np.ndarray, lower_face: np.ndarray, share: float = 0.5, margi
     return float(np.mean(np.asarray(depth_in) > 1000.0 * margin_m)) < share
 
 
+def _sides(hv: np.ndarray, across: np.ndarray, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per height band between ``edges``: the 5th and 95th percentiles of ``across`` (its two edges); NaN
+    where a band has too few points to say."""
+    band = np.digitize(hv, edges) - 1
+    order = np.lexsort((across, band))  # by band, then by ``across`` within it
+    ranked, sorted_band = across[order], band[order]
+    starts = np.searchsorted(sorted_band, np.arange(edges.size))
+    lo = np.full(edges.size - 1, np.nan)
+    hi = np.full(edges.size - 1, np.nan)
+    for i in range(edges.size - 1):
+        a, b = int(starts[i]), int(starts[i + 1])
+        if b - a >= 8:
+            lo[i] = ranked[a + int(0.05 * (b - a - 1))]
+            hi[i] = ranked[a + int(0.95 * (b - a - 1))]
+    return lo, hi
+
+
+def overhang_cut(hv: np.ndarray, ab: np.ndarray) -> float | None:
+    """The height where a label's outline steps out on both sides (a wider block resting on a narrower
+    one; an object in front hides one side only), or None. ``hv``: heights of its points, ``ab``: their
+    table-plane coordinates (camera foot at the origin)."""
+    if hv.size < 50:
+        return None
+    centre = ab.mean(axis=0)
+    n = float(np.hypot(*centre))
+    if n < 1e-6:
+        return None
+    side = np.array([-centre[1], centre[0]]) / n  # across the line of sight: both parts show their full width
+    bottom, top = float(np.percentile(hv, 2)), float(np.percentile(hv, 98))
+    if top - bottom < 2 * MIN_GAP_M:
+        return None
+    edges = np.arange(np.floor(bottom / BIN_M) * BIN_M, top + BIN_M, BIN_M)
+    lo, hi = _sides(hv, ab @ side, edges)
+    width = hi - lo
+    band = round(STEP_BAND_M / BIN_M)
+    last = int(np.searchsorted(edges, top - 2 * BIN_M))  # bands above stop short of the top face's edge
+    top_share = float(np.sum(hv >= top - TOP_BAND_M))
+    found: float | None = None
+    for c in range(1 + band, edges.size):
+        cut = float(edges[c])
+        if cut < max(bottom + MIN_GAP_M, MIN_LEVEL_M) or cut > top - MIN_GAP_M:
+            continue
+        # A guard band each side of the cut: the step itself smears over a band of mixed heights. The whole
+        # upper part, up to its top face, keeps one width (a block; not a mug's handle, not a bowl's
+        # taper); below, the overhang hides the top of the lower part's faces by varying amounts.
+        b, a = slice(c - 1 - band, c - 1), slice(c + 1, last)
+        if a.stop - a.start < 3 or not (np.all(np.isfinite(width[b])) and np.all(np.isfinite(width[a]))):
+            step = False
+        else:
+            step = (float(np.ptp(width[a])) <= STEP_FLAT_M
+                    and float(np.median(width[a]) - width[b].max()) >= STEP_WIDER_M
+                    and float(lo[b].min() - np.median(lo[a])) >= STEP_SIDE_M
+                    and float(np.median(hi[a]) - hi[b].max()) >= STEP_SIDE_M)
+        step = step and top_share >= STEP_TOP_SHARE * float(np.count_nonzero(hv > cut))
+        if step:
+            found = cut
+        elif found is not None:
+            break  # the highest cut of the first run that passes: the upper block's foot
+    return found
+
+
+def _face_cut(levels: list[float], ok: np.ndarray, up: np.ndarray, hs: np.ndarray, ab: np.ndarray) -> float | None:
+    """The cut height between two top faces a block apart (the lower one showing beside the upper), or
+    None."""
+    if len(levels) < 2 or levels[-1] - levels[-2] < MIN_GAP_M:
+        return None
+    low, high = levels[-2], levels[-1]
+    cut = low + 0.3 * (high - low)  # above the lower top face's noise, below the upper block's foot
+    lower_face = ok & up & (np.abs(hs - low) < 2 * BIN_M)
+    upper = ok & (hs > cut)
+    if not _face_shows(ab[lower_face], int(upper.sum())):
+        return None  # a ledge (a bottle's shoulder, the step of a drill), not the top of another object
+    if not _beside(ab[upper], ab[lower_face]):
+        return None  # the lower level lies inside the upper part: a cup's or bowl's inside, not a stack
+    return cut
+
+
 def split_stacks(labels: np.ndarray, h: np.ndarray, points: np.ndarray, plane: Plane, kinds: dict[int, str],
                  fragment: int) -> np.ndarray:
     """Cut every non-tray label whose top faces show two levels a block apart into two labels; the lower
@@ -130,22 +224,16 @@ def split_stacks(labels: np.ndarray, h: np.ndarray, points: np.ndarray, plane: P
         up = up[sl[0].start - y0: up.shape[0] - (y1 - sl[0].stop), sl[1].start - x0: up.shape[1] - (x1 - sl[1].stop)]
         upv = hs[ok & up]
         levels = _faces([lv for lv in _levels(upv, min_px) if lv >= MIN_LEVEL_M])
-        if len(levels) < 2:
+        ab = points[sl] @ basis
+        cut = _face_cut(levels, ok, up, hs, ab)
+        if cut is None:
+            cut = overhang_cut(hs[ok], ab[ok])
+        if cut is None:
             continue
-        low, high = levels[-2], levels[-1]
-        if high - low < MIN_GAP_M:
-            continue
-        cut = low + 0.3 * (high - low)  # above the lower top face's noise, below the upper block's foot
         lower = ok & (hs <= cut)
         upper = ok & (hs > cut)
         if int(lower.sum()) < fragment or int(upper.sum()) < fragment:
             continue
-        ab = points[sl] @ basis
-        lower_face = ok & up & (np.abs(hs - low) < 2 * BIN_M)
-        if not _face_shows(ab[lower_face], int(upper.sum())):
-            continue  # a ledge (a bottle's shoulder, the step of a drill), not the top of another object
-        if not _beside(ab[upper], ab[lower_face]):
-            continue  # the lower level lies inside the upper part: a cup's or bowl's inside, not a stack
         # Pixels of the mask without depth go with the nearer part.
         seeds = np.where(lower, 1, np.where(upper, 2, 0)).astype(np.int32)
         _, idx = ndimage.distance_transform_edt(seeds == 0, return_indices=True)

@@ -23,6 +23,7 @@ from plantorv.geometry.placing import (
     TRAY_WALL_M,
     Tray,
     along_tool_x,
+    finger_depth,
     finger_footprints,
     first_hit,
     openings,
@@ -141,8 +142,8 @@ def grasp_shifts(along_m: float) -> list[float]:
 
 
 def grasp_depth(p: ObjectPose, finger_depth_m: float = FINGER_DEPTH_M) -> float:
-    """How far below ``p``'s top the fingertips close: ``finger_depth_m``, at most half its height."""
-    return min(finger_depth_m, p.height_m / 2.0) if p.height_m > 0 else 0.0
+    """How far below ``p``'s top the fingertips close (:func:`plantorv.geometry.placing.finger_depth`)."""
+    return finger_depth(p.height_m, finger_depth_m)
 
 
 def find_grasp(me: ObjectPose, poses: Iterable[ObjectPose], tip_z: float, exclude: Sequence[str] = ()

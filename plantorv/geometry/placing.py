@@ -116,6 +116,11 @@ class Placed:
     opening_m: float
 
 
+def finger_depth(height_m: float, finger_depth_m: float = FINGER_DEPTH_M) -> float:
+    """How far below an object's top the fingertips close: ``finger_depth_m``, at most half its height."""
+    return min(finger_depth_m, height_m / 2.0) if height_m > 0 else 0.0
+
+
 def along_tool_x(x: float, y: float, tool_yaw: float, d: float) -> tuple[float, float]:
     """(x, y) moved ``d`` along the tool x axis at ``tool_yaw``: where the TCP is for a grasp slid ``d``
     along the gripped faces from the object's centre."""

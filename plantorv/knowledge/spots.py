@@ -242,7 +242,7 @@ def tray_spot(tray: placing.Tray, floor_z: float, others: Sequence[placing.Solid
     ``grip`` (one of :func:`grips`), released :data:`~plantorv.geometry.placing.TRAY_DROP_M` above the floor."""
     long_m, short_m = max(footprint), min(footprint)
     bottom = floor_z + placing.TRAY_DROP_M
-    tip = bottom + height_m - min(placing.FINGER_DEPTH_M, height_m / 2.0) if height_m else -math.inf
+    tip = bottom + height_m - placing.finger_depth(height_m) if height_m else -math.inf
     across, offset = grip
     return placing.tray_search(tray, placing.Held(long_m, short_m, False, across, offset, bottom, tip), others,
                                tray.yaw_rad, wall_m=wall_m)

@@ -156,24 +156,24 @@ def ground(ctx: FrameContext, segments: list[Segment], depth_method: str = "mask
     return [_finish(g, seg, first, plane, rig.color, rig.T_base_camera) for g, seg in first]
 
 
-def _rests_on(o: Measure, g: Measure, away_ab: tuple[float, float]) -> bool:
+def _rests_on(o: Measure, g: Measure, g_reach: np.ndarray) -> bool:
     """Does ``o`` stand on ``g`` with ``g``'s top face hidden under it? ``o``'s lowest visible point is at
     ``g``'s top (or above it: the overhang of a wider ``o`` hides the top of ``g``'s front faces from a
-    camera looking down at 35-60°) and its footprint covers part of ``g``'s. A block under one as large or
-    larger shows only its front faces, a strip that holds neither ``o``'s centre nor its own, so ``g``'s
-    footprint is taken to reach away from the camera (``away_ab``) as deep as it is wide."""
+    camera looking down at 35-60°) and its footprint covers part of ``g_reach``, ``g``'s footprint swept
+    away from the camera (:func:`_reach`)."""
     gap = o.low_m - g.top_m
     if not (-STACK_GAP_M <= gap <= STACK_HIDDEN_M and o.top_m > g.top_m + STACK_GAP_M):
         return False
-    return polygon_overlap(rect_polygon(g, away_ab), rect_polygon(o)) >= STACK_OVERLAP
+    return polygon_overlap(g_reach, rect_polygon(o)) >= STACK_OVERLAP
 
 
-def _away(plane: Plane, m: Measure) -> tuple[float, float]:
-    """Unit direction in the plane from the camera's foot to ``m``'s footprint centre."""
-    cam = to_plane_frame(np.zeros((1, 3)), plane)[0, :2]
-    d = np.asarray(m.center_ab) - cam
+def _reach(m: Measure) -> np.ndarray:
+    """``m``'s footprint swept away from the camera until it is as deep as it is wide: a block under one as
+    large or larger shows only its front faces, a strip that holds neither the upper block's centre nor its
+    own. The camera's foot is the table frame's origin (:func:`to_plane_frame`)."""
+    d = np.asarray(m.center_ab, dtype=float)
     n = float(np.hypot(*d))
-    return (float(d[0] / n), float(d[1] / n)) if n > 1e-9 else (0.0, 0.0)
+    return rect_polygon(m, (float(d[0] / n), float(d[1] / n)) if n > 1e-9 else (0.0, 0.0))
 
 
 def _extend_supports(ctx: FrameContext, items: list[tuple[Grounded, Segment]], plane: Plane
@@ -188,6 +188,7 @@ def _extend_supports(ctx: FrameContext, items: list[tuple[Grounded, Segment]], p
         g, seg = out[i]
         gm = g.measure
         assert gm is not None
+        reach = _reach(gm)
         corners, contact = [], []
         for j in order:
             o = out[j][0]
@@ -196,9 +197,9 @@ def _extend_supports(ctx: FrameContext, items: list[tuple[Grounded, Segment]], p
                 continue
             on_top = abs(_support_height(o, out) - gm.top_m) < SUPPORT_TOLERANCE_M and rect_contains(
                 gm, om.center_ab, margin=0.005)
-            hidden = _rests_on(om, gm, _away(plane, gm))
+            hidden = _rests_on(om, gm, reach)
             if on_top or hidden:
-                corners.append(box_corners(om, 0.0, 0.0)[::2, :2])
+                corners.append(rect_polygon(om))
             if hidden and not on_top:
                 contact.append(om.low_m)
         if corners:

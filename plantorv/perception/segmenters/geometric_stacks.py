@@ -22,6 +22,7 @@ import numpy as np
 from scipy import ndimage
 
 from plantorv.model.scene import Plane
+from plantorv.perception.geometry import TOP_BAND_M
 from plantorv.perception.plane import plane_basis
 
 UP_COS = 0.95  # |normal · plane normal| above which a point faces up (18°)
@@ -42,10 +43,10 @@ STEP_WIDER_M = 0.012
 STEP_FLAT_M = 0.006
 STEP_BAND_M = 0.02
 STEP_SIDE_M = 0.004  # ... and on each side by this much (a block in front would hide one side only)
-# ... and the upper part ends in a level top face: this share of its points lie within TOP_BAND_M of its top
+# ... and the upper part ends in a level top face: this share of its points lie within TOP_BAND_M (the
+# top face's band of perception.geometry) of its top
 # (a block's lid, ~0.37 seen at 45°; an open cup's rim and inside, which flares the same way, ~0.18).
 STEP_TOP_SHARE = 0.25
-TOP_BAND_M = 0.006
 
 
 def up_facing(points: np.ndarray, plane: Plane, k: int) -> np.ndarray:

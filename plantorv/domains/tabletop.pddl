@@ -16,7 +16,10 @@
 ;; loop re-plans from a fresh perception. Trays the knowledge layer did not measure start with room.
 ;; Access: an item whose every grasp the open fingers would touch a neighbour with (knowledge's hemmed/1)
 ;; starts without (grip_free ?o); picking a neighbour that frees it (frees/2) with pick_from_table_freeing
-;; or pick_from_tray_freeing adds it.
+;; or pick_from_tray_freeing adds it. An item between two neighbours, which only moving both frees
+;; (knowledge's opens/3), is reached in two picks: the first (pick_from_table_opening or
+;; pick_from_tray_opening) leaves the other neighbour freeing it, the second frees it.
+;; (plantorv leaves the two opening actions out of problems that state no opens facts.)
 (define (domain tabletop)
   (:requirements :strips :typing :durative-actions :numeric-fluents)
   (:types arm item tray region)
@@ -34,7 +37,8 @@
     (room ?t - tray)                          ; the tray has a free spot for one more object
     (graspable ?o - item)                     ; static: the gripper can hold ?o
     (grip_free ?o - item)                     ; the open fingers can reach ?o between its neighbours
-    (frees ?n - item ?o - item)               ; static: with ?n moved away, ?o has a clear grasp
+    (frees ?n - item ?o - item)               ; with ?n moved away, ?o has a clear grasp
+    (opens ?n - item ?m - item ?o - item)     ; static: with ?n moved away, (frees ?m ?o)
     (reaches ?a - arm ?o - item)              ; static: ?a reaches the table spot of ?o's stack
     (reaches_tray ?a - arm ?t - tray)         ; static: ?a reaches the tray
     (reaches_region ?a - arm ?r - region))    ; static: ?a reaches the region
@@ -64,7 +68,17 @@
     :effect (and (at start (not (free ?a))) (at start (not (on_table ?o))) (at start (not (clear ?o)))
                  (at end (holding ?a ?o)) (at end (grip_free ?h))))
 
-  (:durative-action pick_from_region
+  ;; Access, two neighbours: taking ?o off the table leaves ?m the last one between the fingers and ?h.
+  (:durative-action pick_from_table_opening
+    :parameters (?a - arm ?o - item ?m - item ?h - item)
+    :duration (= ?duration (pick_time ?o))
+    :condition (and (at start (free ?a)) (at start (on_table ?o)) (at start (off_region ?o))
+                    (at start (clear ?o)) (at start (graspable ?o)) (at start (grip_free ?o))
+                    (at start (opens ?o ?m ?h)) (at start (reaches ?a ?o)))
+    :effect (and (at start (not (free ?a))) (at start (not (on_table ?o))) (at start (not (clear ?o)))
+                 (at end (holding ?a ?o)) (at end (frees ?m ?h))))
+
+(:durative-action pick_from_region
     :parameters (?a - arm ?o - item ?r - region)
     :duration (= ?duration (pick_time ?o))
     :condition (and (at start (free ?a)) (at start (on_table ?o)) (at start (at_region ?o ?r))
@@ -93,6 +107,16 @@
     :effect (and (at start (not (free ?a))) (at start (not (in ?o ?t))) (at start (not (clear ?o)))
                  (at start (not (tray_free ?t)))
                  (at end (tray_free ?t)) (at end (room ?t)) (at end (holding ?a ?o)) (at end (grip_free ?h))))
+
+  (:durative-action pick_from_tray_opening
+    :parameters (?a - arm ?o - item ?t - tray ?m - item ?h - item)
+    :duration (= ?duration (pick_time ?o))
+    :condition (and (at start (free ?a)) (at start (in ?o ?t)) (at start (clear ?o))
+                    (at start (tray_free ?t)) (at start (graspable ?o)) (at start (grip_free ?o)) (at start (opens ?o ?m ?h))
+                    (at start (reaches_tray ?a ?t)))
+    :effect (and (at start (not (free ?a))) (at start (not (in ?o ?t))) (at start (not (clear ?o)))
+                 (at start (not (tray_free ?t)))
+                 (at end (tray_free ?t)) (at end (room ?t)) (at end (holding ?a ?o)) (at end (frees ?m ?h))))
 
   (:durative-action unstack
     :parameters (?a - arm ?x - item ?y - item)

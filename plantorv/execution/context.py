@@ -57,6 +57,7 @@ class ExecContext:
     accel_m_s2: float = 0.5
     records: dict[int, ActionRecord] = field(default_factory=dict)
     clock: Callable[[], float] = time.monotonic
+    held: dict[str, str] = field(default_factory=dict)  # arm → the object its closed gripper holds
 
     def robot_for(self, arm: str) -> Robot | None:
         return self.robots.get(arm)

@@ -165,10 +165,14 @@ class RunMotion(py_trees.behaviour.Behaviour):
         assert prim is not None
         if wp.kind == "grip" and not state.object_detected:
             raise _Failure(f"grasp missed: the gripper closed on {prim.object!r} without detecting an object")
-        if wp.kind == "grip" and self.ctx.belief is not None and self.ctx.belief.measured_grip(prim.object, state.width_m):
-            log.info("grasped %s: %.1f mm across the fingers", prim.object, state.width_m * 1000)
-        if wp.kind == "release" and prim.kind == "place" and prim.place is not None and self.ctx.belief is not None:
-            self.ctx.belief.moved(prim.object, prim.place.x, prim.place.y, prim.place.bottom_z, prim.place.yaw)
+        if wp.kind == "grip":
+            self.ctx.held[self.record.arm] = prim.object
+            if self.ctx.belief is not None and self.ctx.belief.measured_grip(prim.object, state.width_m):
+                log.info("grasped %s: %.1f mm across the fingers", prim.object, state.width_m * 1000)
+        if wp.kind == "release":
+            self.ctx.held.pop(self.record.arm, None)
+            if prim.kind == "place" and prim.place is not None and self.ctx.belief is not None:
+                self.ctx.belief.moved(prim.object, prim.place.x, prim.place.y, prim.place.bottom_z, prim.place.yaw)
         return True
 
     def _issue_next(self, robot: Robot) -> Status:

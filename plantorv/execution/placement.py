@@ -77,7 +77,8 @@ def choose_grasp(belief: Belief, symbol: str, tip_z: float) -> Grasp:
 class _Search:
     """One place search: the held object, its support height, and what is around."""
 
-    def __init__(self, belief: Belief, symbol: str, bottom_z: float, grasp_depth_m: float, center: tuple[float, float], extent_m: float) -> None:
+    def __init__(self, belief: Belief, symbol: str, bottom_z: float, grasp_depth_m: float, center: tuple[float, float], extent_m: float,
+                 exclude: tuple[str, ...] = ()) -> None:
         self.me = belief.pose_of(symbol)
         self.offset = belief.grasp_offsets.get(self.me.scene_id, 0.0)
         self.shift = belief.grasp_shifts.get(self.me.scene_id, 0.0)
@@ -85,7 +86,7 @@ class _Search:
         self.across = self.me.length_m if quarter else self.me.width_m
         self.bottom_z = bottom_z
         self.tip_z = bottom_z + self.me.height_m - grasp_depth_m
-        self.obs = obstacles(belief.poses.values(), {self.me.scene_id}, center, extent_m + LOOKAHEAD_M)
+        self.obs = obstacles(belief.poses.values(), {self.me.scene_id, *exclude}, center, extent_m + LOOKAHEAD_M)
         self.hits: list[Obstacle] = []
 
     def held(self) -> Held:
@@ -154,7 +155,8 @@ def table_spot(belief: Belief, symbol: str, reach: tuple[float, float], bottom_z
                comfort_m: float | None = None) -> Spot:
     """A table spot within the reach band, nearest to where the object was; spots within ``comfort_m`` of
     the base first (an object put aside may later go onto a tower, which the arm reaches high only nearer
-    its base)."""
+    its base). A spot for a tower's base also leaves room for what the plan stacks on it, with the open
+    fingers around it."""
     me = belief.pose_of(symbol)
     r_me = max(me.length_m, me.width_m) / 2.0
     cands: list[tuple[bool, float, float, float]] = []
@@ -166,28 +168,44 @@ def table_spot(belief: Belief, symbol: str, reach: tuple[float, float], bottom_z
     cands.sort()
     search = _Search(belief, symbol, bottom_z, grasp_depth_m, (0.0, 0.0), reach[1])
     rest = [p for p in belief.poses.values() if p.scene_id != me.scene_id]
-    clear_now: dict[str, bool] = {}  # neighbour → has a clear grasp with ``me`` lifted (the same for every spot)
+    clear_now: dict[str, tuple[str, ...] | None] = {}  # neighbour → what hems it with ``me`` lifted (the same for every spot)
+    above = [_Search(belief, u, bottom_z + me.height_m, grasp_depth(belief.pose_of(u)), (0.0, 0.0), reach[1], exclude=(me.scene_id,))
+             for u in belief.stack_arrivals.get(symbol, ()) if belief.scene_id(u) in belief.poses]
     for _, _, x, y in cands:
         spot = search.try_spot(x, y, tool_yaw)
-        if spot is not None and not _hems(me, spot, bottom_z, rest, clear_now):
+        if spot is not None and not _hems(me, spot, bottom_z, rest, clear_now) \
+                and all(s.try_spot(x, y, spot.object_yaw) is not None for s in above):
             return spot
     raise ExecutionError(f"no free table spot within reach to put {symbol!r} down")
 
 
-def _hems(me: ObjectPose, spot: Spot, bottom_z: float, rest: list[ObjectPose], clear_now: dict[str, bool]) -> bool:
-    """Would ``me`` put down at ``spot`` take away the last clear grasp of a neighbour in ``rest``? (An
-    object moved aside to free another must not be put back where it hemmed it in.) ``clear_now``
-    caches which neighbours have a clear grasp without ``me``."""
+def _hems(me: ObjectPose, spot: Spot, bottom_z: float, rest: list[ObjectPose], clear_now: dict[str, tuple[str, ...] | None]
+          ) -> bool:
+    """Would ``me`` put down at ``spot`` take away the last clear grasp of a neighbour in ``rest``, now or
+    once the other neighbours hemming it in have moved? (An object moved aside to free another must not be
+    put back where it hemmed it in.) ``clear_now`` caches, per neighbour without ``me``, ``()`` when it has
+    a clear grasp, else the neighbours its fingers touch (``None``: nothing frees it)."""
     moved = me.moved_to(spot.x, spot.y, bottom_z, spot.object_yaw)
     for q in rest:
         if q.kind == "tray" or math.hypot(q.xy[0] - spot.x, q.xy[1] - spot.y) > 0.15:
             continue
         tip = q.top_m[2] - grasp_depth(q)
         if q.scene_id not in clear_now:
-            clear_now[q.scene_id] = find_grasp(q, rest, tip)[0] is not None
-        if clear_now[q.scene_id] and find_grasp(q, [*rest, moved], tip)[0] is None:
+            clear_now[q.scene_id] = _blockers_of(q, rest, tip)
+        others = clear_now[q.scene_id]
+        if others is not None and find_grasp(q, [*rest, moved], tip, exclude=others)[0] is None:
             return True
     return False
+
+
+def _blockers_of(q: ObjectPose, rest: list[ObjectPose], tip: float) -> tuple[str, ...] | None:
+    """``()`` when ``q`` has a clear grasp among ``rest``; else the objects its fingers touch, when moving
+    them all clears it (a pair moved aside one at a time); else ``None``."""
+    grasp, hits = find_grasp(q, rest, tip)
+    if grasp is not None:
+        return ()
+    touched = tuple(sorted({h.owner for h in hits if h.part == ""}))
+    return touched if touched and find_grasp(q, rest, tip, exclude=touched)[0] is not None else None
 
 
 def block_spot(belief: Belief, symbol: str, lower_symbol: str, bottom_z: float, grasp_depth_m: float, tool_yaw: float) -> Spot:

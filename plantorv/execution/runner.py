@@ -18,6 +18,7 @@ from plantorv.execution import primitives
 from plantorv.execution.compiler import CompiledTree, compile_plan, default_arm, execution_order
 from plantorv.execution.context import ActionRecord, ExecContext, new_namespace
 from plantorv.execution.primitives import MotionConfig, Primitive
+from plantorv.execution.recovery import set_down_all
 from plantorv.execution.robot import Robot
 from plantorv.execution.safety import SafetyLimits
 from plantorv.execution.targets import Belief
@@ -42,6 +43,9 @@ class ExecutionReport:
     failed_action: ActionRecord | None = None
     final_atoms: frozenset[Atom] = frozenset()  # the symbolic world state when the tree stopped
     goal: tuple[Atom, ...] = ()
+    # symbol → (x, y, bottom, top, yaw) in the base frame where the robot left each object it knows
+    final_boxes: dict[str, tuple[float, float, float, float, float]] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)  # what was done after the tree stopped (objects set down)
 
     @property
     def goal_reached(self) -> bool:
@@ -57,6 +61,7 @@ class ExecutionReport:
         for r in self.actions:
             why = f"  ({r.reason})" if r.reason else ""
             lines.append(f"  a{r.index:<3} {r.status:<8} {r.label} @{r.arm}{why}")
+        lines += [f"  {n}" for n in self.notes]
         return "\n".join(lines)
 
 
@@ -84,6 +89,16 @@ def tray_arrivals(plan: Plan) -> dict[str, int]:
     return out
 
 
+def stack_arrivals(plan: Plan) -> dict[str, tuple[str, ...]]:
+    """Symbol → the objects the plan stacks on it."""
+    out: dict[str, tuple[str, ...]] = {}
+    for a in plan.actions:
+        for st in a.steps:
+            if st.kind == "place" and st.target_kind == "block" and st.target:
+                out[st.target] = (*out.get(st.target, ()), st.object)
+    return out
+
+
 def execute_plan(
     plan: Plan,
     scene: Scene | None,
@@ -102,7 +117,7 @@ def execute_plan(
         r.connect()
     belief = Belief.from_scene(scene, plan.symbols, plan.state) if scene is not None else None
     if belief is not None:
-        belief.tray_arrivals = tray_arrivals(plan)
+        belief.tray_arrivals, belief.stack_arrivals = tray_arrivals(plan), stack_arrivals(plan)
     clock_robot = next(iter(robots.values()))
     ctx = ExecContext(
         namespace=new_namespace(), robots=robots, belief=belief, motion=motion or MotionConfig(),
@@ -134,6 +149,9 @@ def execute_plan(
         if compiled.root.status != Status.SUCCESS:
             for r in robots.values():
                 r.stop()
+    # What a stopped tree left in a gripper goes down on the table, where the next photo sees it.
+    notes = [] if compiled.root.status == Status.SUCCESS else set_down_all(
+        ctx.held, robots, belief, ctx.motion, speed, accel, period_s)
     records = [ctx.records[a.index] for a in plan.actions]
     failures = sorted((r for r in records if r.status == "failure"), key=lambda r: r.failure_order)
     failed = failures[0] if failures else None
@@ -147,7 +165,18 @@ def execute_plan(
     commands = [c for r in robots.values() for c in r.commands]
     final = frozenset(_release_blackboard(ctx.namespace))
     return ExecutionReport(compiled.root.status == Status.SUCCESS, ticks, clock_robot.clock() - t0, records, commands, failed,
-                           final, plan.goal)
+                           final, plan.goal, _boxes(belief), notes)
+
+
+def _boxes(belief: Belief | None) -> dict[str, tuple[float, float, float, float, float]]:
+    if belief is None:
+        return {}
+    out = {}
+    for sym, sid in belief.symbols.items():
+        p = belief.poses.get(sid)
+        if p is not None and p.kind != "tray":
+            out[sym] = (p.xy[0], p.xy[1], p.bottom_z, p.top_m[2], p.yaw_rad)
+    return out
 
 
 def _release_blackboard(namespace: str) -> set[Atom]:
@@ -162,7 +191,7 @@ def dry_run(plan: Plan, scene: Scene, *, motion: MotionConfig | None = None, sta
     """Every action's primitives with their target poses, in execution order, without a robot."""
     cfg = motion or MotionConfig()
     belief = Belief.from_scene(scene, plan.symbols, plan.state)
-    belief.tray_arrivals = tray_arrivals(plan)
+    belief.tray_arrivals, belief.stack_arrivals = tray_arrivals(plan), stack_arrivals(plan)
     pose = start or primitives.home_pose(cfg)
     out: list[tuple[PlanAction, list[Primitive]]] = []
     for action in execution_order(plan):

@@ -190,6 +190,8 @@ class Belief:
         # tray symbol → how many objects the plan puts into it: a tray that receives only one object
         # gets it in the middle, clear of the walls (easier to see again); otherwise cells leave room.
         self.tray_arrivals: dict[str, int] = {}
+        # symbol → what the plan stacks on it: a block put down as a tower's base needs room for those too.
+        self.stack_arrivals: dict[str, tuple[str, ...]] = {}
 
     @classmethod
     def from_scene(cls, scene: Scene, symbols: dict[str, str], state: SymbolicState) -> Belief:
@@ -212,6 +214,7 @@ class Belief:
         b.problems, b.grasp_offsets = dict(self.problems), dict(self.grasp_offsets)
         b.grasp_shifts = dict(self.grasp_shifts)
         b.tray_arrivals = dict(self.tray_arrivals)
+        b.stack_arrivals = dict(self.stack_arrivals)
         return b
 
     def scene_id(self, symbol: str) -> str:

@@ -5,8 +5,10 @@ every yaw, every slide along the faces, every opening). An object (on the table,
 object) whose every grasp the open fingers would touch a neighbour or a tray wall with is ``hemmed``; a
 neighbour the robot can move (on the table or in a tray), with nothing on it, whose removal leaves a
 clear grasp ``frees`` it. Planning then moves that neighbour first (``grip_free`` in the ``tabletop``
-domain) instead of finding out at execution. Objects in a tray hemmed by its walls, or by two neighbours at once, stay hemmed: no single
-move frees them, and planning says so up front.
+domain) instead of finding out at execution. When no single neighbour frees it but two do (an object
+between two others), ``opens(N, M, O)`` says so, in both orders: with ``N`` moved away, moving ``M``
+frees ``O``. Objects hemmed by a tray's walls, or by what cannot move, stay hemmed, and planning says so
+up front.
 
 The poses are execution's (:class:`plantorv.execution.targets.Belief`, from the scene and its rig),
 so the check and the pick-time search see the same outlines; the CLI wires the two
@@ -17,18 +19,19 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 
-from plantorv.geometry.grasping import ObjectPose, find_grasp, grasp_depth
+from plantorv.geometry.grasping import ObjectPose, Obstacle, find_grasp, grasp_depth
 from plantorv.knowledge.state import Atom, SymbolicState
 
 HEMMED = "hemmed"  # derived: every grasp of the object is blocked by its neighbours
 FREES = "frees"  # derived: frees(N, O): with N moved away, O has a clear grasp
+OPENS = "opens"  # derived: opens(N, M, O): no one neighbour frees O; with N, then M moved away it has a clear grasp
 
 
 def access_atoms(poses: Mapping[str, ObjectPose], movable: set[str], clear: set[str],
                  on_pairs: Iterable[tuple[str, str]] = ()) -> list[Atom]:
-    """``hemmed(O)`` and ``frees(N, O)`` for the objects' poses by symbol: ``movable`` are the graspable
-    symbols, ``clear`` those with nothing on them, ``on_pairs`` the (upper, lower) stacks: what stands on
-    an object leaves before it is grasped."""
+    """``hemmed(O)``, ``frees(N, O)`` and ``opens(N, M, O)`` for the objects' poses by symbol: ``movable``
+    are the graspable symbols, ``clear`` those with nothing on them, ``on_pairs`` the (upper, lower)
+    stacks: what stands on an object leaves before it is grasped."""
     upper = {y: x for x, y in on_pairs}
 
     def above(s: str) -> list[str]:
@@ -38,23 +41,49 @@ def access_atoms(poses: Mapping[str, ObjectPose], movable: set[str], clear: set[
             out.append(s)
         return out
 
-    by_id = {p.scene_id: s for s, p in poses.items()}
     out: list[Atom] = []
     for sym in sorted(movable & set(poses)):
-        me = poses[sym]
-        tip = me.top_m[2] - grasp_depth(me)
+        movers = {poses[n].scene_id: n for n in movable & clear & set(poses) if n != sym}
         up = tuple(poses[u].scene_id for u in above(sym) if u in poses)
-        grasp, hits = find_grasp(me, poses.values(), tip, exclude=up)
-        if grasp is not None or not hits:
-            continue  # clear, or too wide for the stroke (graspable says so already)
-        out.append(Atom(predicate=HEMMED, args=(sym,)))
-        blockers = sorted({by_id[h.owner] for h in hits if h.owner in by_id and h.part == ""})
-        for n in blockers:
-            if n in movable and n in clear:  # on the table or in a tray; the domain has a freeing pick for each
-                freed, _ = find_grasp(me, poses.values(), tip, exclude=(*up, poses[n].scene_id))
-                if freed is not None:
-                    out.append(Atom(predicate=FREES, args=(n, sym)))
+        out += _Freeing(poses[sym], list(poses.values()), up, movers).atoms(sym)
     return out
+
+
+class _Freeing:
+    """Which neighbours of one object, moved away, leave a clear grasp of it: one, else two."""
+
+    def __init__(self, me: ObjectPose, poses: list[ObjectPose], up: tuple[str, ...], movers: dict[str, str]) -> None:
+        self.me, self.poses, self.up, self.movers = me, poses, up, movers  # movers: scene id → symbol
+        self.tip = me.top_m[2] - grasp_depth(me)
+
+    def _without(self, *gone: str) -> tuple[bool, list[Obstacle]]:
+        ids = (*self.up, *(p.scene_id for p in self.poses if self.movers.get(p.scene_id) in gone))
+        grasp, hits = find_grasp(self.me, self.poses, self.tip, exclude=ids)
+        return grasp is not None, hits
+
+    def _blockers(self, hits: list[Obstacle], skip: str = "") -> list[str]:
+        # a neighbour the domain can pick (on the table or in a tray, nothing on it), not a tray wall
+        return sorted({self.movers[h.owner] for h in hits if h.owner in self.movers and h.part == ""} - {skip})
+
+    def atoms(self, sym: str) -> list[Atom]:
+        ok, hits = self._without()
+        if ok or not hits:
+            return []  # clear, or too wide for the stroke (graspable says so already)
+        singles: list[str] = []
+        second: dict[str, list[str]] = {}
+        for n in self._blockers(hits):
+            freed, more = self._without(n)
+            if freed:
+                singles.append(n)
+            else:  # what the fingers still touch with n gone names the other one
+                second[n] = self._blockers(more, skip=n)
+        out = [Atom(predicate=HEMMED, args=(sym,))]
+        out += [Atom(predicate=FREES, args=(n, sym)) for n in singles]
+        if not singles:
+            pairs = sorted({(min(n, m), max(n, m)) for n, ms in second.items() for m in ms if self._without(n, m)[0]})
+            for a, b in pairs:
+                out += [Atom(predicate=OPENS, args=(a, b, sym)), Atom(predicate=OPENS, args=(b, a, sym))]
+        return out
 
 
 def with_access(state: SymbolicState, poses: Mapping[str, ObjectPose]) -> SymbolicState:
@@ -65,5 +94,5 @@ def with_access(state: SymbolicState, poses: Mapping[str, ObjectPose]) -> Symbol
     movable = {o.symbol for o in state.objects if o.graspable}
     clear = {a.args[0] for a in state.atoms if a.predicate == "clear"}
     on_pairs = [(a.args[0], a.args[1]) for a in state.atoms if a.predicate == "on"]
-    kept = tuple(a for a in state.derived if a.predicate not in (HEMMED, FREES))
+    kept = tuple(a for a in state.derived if a.predicate not in (HEMMED, FREES, OPENS))
     return state.model_copy(update={"derived": kept + tuple(access_atoms(poses, movable, clear, on_pairs))})

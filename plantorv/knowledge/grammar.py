@@ -289,6 +289,11 @@ class Grammar:
             _, rel, n = find_relation(toks, k)
             k, target = read_target(toks, k + n, rel or "in")
             self._apply([], rel or "in", target, symbols=[syms[0]])
+        elif (under := next((a.args[1] for a in self.state.atoms if a.predicate == "on" and a.args[0] == syms[0]),
+                            None)) is not None and under not in syms:  # a tower of these, not on what it stands on
+            self.out.add(Atom(predicate="on_table", args=(syms[0],)), "build a tower of NP, ... (its bottom on the table)",
+                         (self._phrase(syms[0]),))
+            self.out.notes.append(f"tower: the bottom object {syms[0]} comes off {under} onto the table")
         else:
             self.out.notes.append(f"tower: the bottom object {syms[0]} stays where it is")
         self.r.last_subjects = [syms[-1]]
@@ -377,10 +382,11 @@ class Grammar:
         return keep
 
     def _movable(self, symbol: str) -> bool:
-        """Graspable, and not hemmed in where no single neighbour's move frees it (knowledge's access)."""
+        """Graspable, and not hemmed in where moving no one or two neighbours frees it (knowledge's access)."""
         d = self.state.derived
         stuck = Atom(predicate="hemmed", args=(symbol,)) in d and not any(
-            a.predicate == "frees" and a.args[1] == symbol for a in d)
+            (a.predicate == "frees" and a.args[1] == symbol) or (a.predicate == "opens" and a.args[2] == symbol)
+            for a in d)
         return self.state.object(symbol).graspable and not stuck
 
     def _why_not_graspable(self, symbol: str) -> str:

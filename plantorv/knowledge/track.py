@@ -23,7 +23,7 @@ from collections.abc import Iterable
 
 from plantorv.knowledge.state import Atom, ObjectSymbol, SymbolicState
 from plantorv.logs import get_logger
-from plantorv.model.scene import Scene
+from plantorv.model.scene import Scene, SceneObject
 
 log = get_logger("knowledge")
 
@@ -36,6 +36,15 @@ ClassKey = tuple[str, str, str]
 
 def class_of(o: ObjectSymbol) -> ClassKey:
     return ((o.tag or "").strip().lower(), o.type, o.color or "")
+
+
+def next_object_id(objects: Iterable[SceneObject]) -> str:
+    """A scene id (``obj_<n>``) none of ``objects`` has, for an object the record says the photo holds."""
+    ids = {o.id for o in objects}
+    n = len(ids) + 1
+    while f"obj_{n}" in ids:
+        n += 1
+    return f"obj_{n}"
 
 
 def _xy(o: ObjectSymbol) -> tuple[float, float] | None:

@@ -93,13 +93,21 @@ def build_problem(task: Task, domain: str) -> Any:
         for n, h in task.frees:
             if n in objs and h in objs:
                 true("frees", n, h)
-                if n not in placed:  # stepping aside ends back where it was: on the table, or in its tray
-                    tray = next((a.args[1] for a in task.init if a.predicate == "in" and a.args[0] == n), None)
-                    if tray is None:
-                        p.add_goal(fluents["on_table"](objs[n]))
-                    elif tray in objs:
-                        p.add_goal(fluents["in"](objs[n], objs[tray]))
-                    placed.add(n)
+        for n, m, h in task.opens:
+            if n in objs and m in objs and h in objs:
+                true("opens", n, m, h)
+        for n in sorted(({n for n, _ in task.frees} | {n for n, _, _ in task.opens}) - placed):
+            if n in objs:  # stepping aside ends back where it was: on the table, or in its tray
+                tray = next((a.args[1] for a in task.init if a.predicate == "in" and a.args[0] == n), None)
+                if tray is None:
+                    p.add_goal(fluents["on_table"](objs[n]))
+                elif tray in objs:
+                    p.add_goal(fluents["in"](objs[n], objs[tray]))
+    if not task.opens and any(a.name.endswith("_opening") for a in p.actions):
+        # no object needs two neighbours moved: the two-move picks would only widen the engines' search
+        kept_actions = [a for a in p.actions if not a.name.endswith("_opening")]
+        p.clear_actions()
+        p.add_actions(kept_actions)
     for arm in task.arms:
         true("free", arm.symbol)
     _reach_facts(task, domain, true)

@@ -66,7 +66,7 @@ def prepare(state: SymbolicState, goal: Goal, domain: str = "auto", arms: int | 
     if domain == "auto":
         # objects kept only to make room in a full tray may have to go back on the table: tabletop can say so
         # ... and a neighbour moved aside to free a hemmed item goes down on the table
-        dom = "tabletop" if task.leavers or task.frees else choose_domain(state, task.goal, set(task.items))
+        dom = "tabletop" if task.leavers or task.frees or task.opens else choose_domain(state, task.goal, set(task.items))
     elif domain in DOMAINS:
         dom = domain
     else:

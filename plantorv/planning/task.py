@@ -47,6 +47,7 @@ class Task:
     full_trays: list[str] = field(default_factory=list)  # kept trays that start without room
     hemmed: list[str] = field(default_factory=list)  # kept items whose every grasp a neighbour blocks
     frees: list[tuple[str, str]] = field(default_factory=list)  # (neighbour, hemmed item): moving it frees the item
+    opens: list[tuple[str, str, str]] = field(default_factory=list)  # (first, second, hemmed item): moving both frees it
 
     @property
     def pending(self) -> list[Atom]:
@@ -153,8 +154,9 @@ def build_task(state: SymbolicState, goal_atoms: tuple[Atom, ...], arms: list[Ar
     full = _full_targets(state, goal)
     leavers = _leavers(full, goal, objects)
     items = _stack_closure(seed | set(leavers), on_pairs)
-    hemmed, frees = _access(state, items)
-    items = _stack_closure(items | {n for n, _ in frees}, on_pairs)  # a neighbour that must step aside
+    hemmed, frees, opens = _access(state, items)
+    steppers = {n for n, _ in frees} | {n for n, _, _ in opens}
+    items = _stack_closure(items | steppers, on_pairs)  # a neighbour that must step aside
     trays = {a.args[1] for a in goal if a.predicate == "in"}
     trays |= {a.args[1] for a in state.atoms if a.predicate == "in" and a.args[0] in items}
     regs = {a.args[1] for a in goal if a.predicate == "at_region"}
@@ -169,17 +171,21 @@ def build_task(state: SymbolicState, goal_atoms: tuple[Atom, ...], arms: list[Ar
     reaches = {(arm.symbol, s): arm_reaches(arm, spot[s]) for arm in arm_list for s in spot}
     solved_state = state.model_copy(update={"atoms": state.atoms + tuple(unlimited), "arms": tuple(arm_list)})
     task = Task(solved_state, goal, sorted(items), sorted(trays), sorted(regs), arm_list, init, spot, reaches,
-                leavers, sorted(set(full) & trays), hemmed, frees)
+                leavers, sorted(set(full) & trays), hemmed, frees, opens)
     _check_reach(task, objects, on_pairs)
     _check_room(task, full, objects)
     return task
 
 
-def _access(state: SymbolicState, items: set[str]) -> tuple[list[str], list[tuple[str, str]]]:
-    """Items hemmed in by neighbours (knowledge's ``hemmed``), and the neighbours that free them."""
+def _access(state: SymbolicState, items: set[str]
+            ) -> tuple[list[str], list[tuple[str, str]], list[tuple[str, str, str]]]:
+    """Items hemmed in by neighbours (knowledge's ``hemmed``), the neighbours that free them, and the
+    pairs of neighbours that free them together (``opens``)."""
     hemmed = sorted(a.args[0] for a in state.derived if a.predicate == "hemmed" and a.args[0] in items)
     frees = sorted((a.args[0], a.args[1]) for a in state.derived if a.predicate == "frees" and a.args[1] in hemmed)
-    return hemmed, frees
+    opens = sorted((a.args[0], a.args[1], a.args[2]) for a in state.derived
+                   if a.predicate == "opens" and a.args[2] in hemmed)
+    return hemmed, frees, opens
 
 
 def _unlimited_trays(state: SymbolicState, trays: set[str], init: list[Atom]) -> list[Atom]:
@@ -292,7 +298,7 @@ def _check_reach(task: Task, objects: dict[str, ObjectSymbol], on_pairs: list[tu
             must_move[top] = None
             frontier.append(top)
     arms = [a.symbol for a in task.arms]
-    freed = {h for _, h in task.frees}
+    freed = {h for _, h in task.frees} | {h for _, _, h in task.opens}
     for obj, target in sorted(must_move.items()):
         o = objects[obj]
         why = f"needed for goal {', '.join(str(a) for a in task.pending if obj in a.args) or 'clearance'}"
@@ -301,7 +307,7 @@ def _check_reach(task: Task, objects: dict[str, ObjectSymbol], on_pairs: list[tu
         if obj in task.hemmed and obj not in freed:
             raise PlanningError(
                 f"goal unreachable: no grasp of {obj} ({o.scene_id}) is clear: the open fingers would touch a "
-                f"neighbour or a tray wall at every gripper yaw, and moving no single neighbour frees it ({why}); "
+                f"neighbour or a tray wall at every gripper yaw, and moving no one or two neighbours frees it ({why}); "
                 "make room around it by hand"
             )
         if not any(task.reaches[(arm, obj)] for arm in arms):

@@ -25,6 +25,16 @@ def tray(oid: str, color: str, x: float, y: float) -> SimObject:
     return SimObject(id=oid, name=f"{color} tray", kind="tray", color=color, rgb=PALETTE[color], size_m=(0.12, 0.12, 0.03), x=x, y=y)
 
 
+def full_tray_world() -> World:
+    """A red tray ``t`` holding three blue blocks (no room for a fourth) and a red block ``b`` on the table."""
+    w = World(name="full")
+    w.add(SimObject(id="t", name="red tray", kind="tray", color="red", rgb=PALETTE["red"], size_m=(0.16, 0.12, 0.04), x=0.32, y=0.15))
+    for i, du in enumerate((-0.05, 0.0, 0.05)):
+        w.add(block(f"in{i}", "blue", 0.32 + du, 0.15))
+    w.add(block("b", "red", 0.25, -0.05))
+    return w
+
+
 def sort_world() -> World:
     w = World(name="sort")
     for o in (tray("t_red", "red", 0.30, 0.18), tray("t_blue", "blue", 0.30, -0.18),

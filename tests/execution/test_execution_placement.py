@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from execfixtures import block, move_to_tray, scene_from_world, symbolic, tray
+from execfixtures import block, full_tray_world, move_to_tray, scene_from_world, symbolic, tray
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -82,11 +82,7 @@ def test_tray_with_a_block_at_its_centre_gets_a_free_spot_and_both_stay_graspabl
 
 
 def test_full_tray_fails_before_any_motion_naming_what_is_in_it() -> None:
-    w = World(name="full")
-    w.add(SimObject(id="t", name="red tray", kind="tray", color="red", rgb=PALETTE["red"], size_m=(0.16, 0.12, 0.04), x=0.32, y=0.15))
-    for i, du in enumerate((-0.05, 0.0, 0.05)):
-        w.add(block(f"in{i}", "blue", 0.32 + du, 0.15))
-    w.add(block("b", "red", 0.25, -0.05))
+    w = full_tray_world()
     robot = SimRobot(w)
     plan = Plan(domain="d", state=symbolic(w), actions=(move_to_tray(0, "b", "t", 0.0),))
     report = execute_plan(plan, scene_from_world(w), robot, speed=0.25)
@@ -327,3 +323,23 @@ def test_a_block_put_aside_goes_where_the_arm_can_later_lift_it_onto_a_tower() -
     b = w.get("b")
     assert b.support == "table" and math.hypot(b.x, b.y) <= cfg.stack_reach_m + 1e-6
     assert math.hypot(b.x - 0.15, b.y + 0.39) < 0.12  # still near where it was
+
+
+def test_a_block_put_down_as_a_towers_base_gets_room_for_what_goes_on_it() -> None:
+    w = World(name="posts")
+    w.add(block("p", "red", 0.30, 0.0, size=0.03))
+    for dx, dy in ((0.065, 0.0), (-0.065, 0.0), (0.0, 0.065), (0.0, -0.065)):  # room for p's fingers, not for x's
+        w.add(SimObject(id=f"post{dx}{dy}", name="grey box", kind="box", color="grey", rgb=PALETTE["grey"],
+                        size_m=(0.04, 0.04, 0.15), x=0.30 + dx, y=dy))
+    w.add(block("x", "blue", 0.22, -0.18, size=0.06))
+    put_down = PlanAction(index=0, name="pick_up_put_down", parameters=("arm1", "p"), start=0.0, duration=5.0,
+                          steps=(MotionStep(kind="pick", object="p"), MotionStep(kind="place", object="p", target_kind="table")))
+    stack = PlanAction(index=1, name="stack", parameters=("arm1", "x", "p"), start=5.1, duration=5.0,
+                       steps=(MotionStep(kind="pick", object="x"), MotionStep(kind="place", object="x", target="p", target_kind="block")))
+    steps = dry_run(Plan(domain="d", state=symbolic(w), actions=(put_down, stack)), scene_from_world(w))
+    spot = steps[0][1][1].place
+    assert spot is not None and math.hypot(spot.x - 0.30, spot.y) > 0.05  # not back between the posts
+    on_top = steps[1][1][1].place
+    assert on_top is not None and math.hypot(on_top.x - spot.x, on_top.y - spot.y) < 0.005
+    alone = dry_run(Plan(domain="d", state=symbolic(w), actions=(put_down,)), scene_from_world(w))[0][1][1].place
+    assert alone is not None and math.hypot(alone.x - 0.30, alone.y) < 0.02  # with nothing to carry it goes back

@@ -54,6 +54,9 @@ FORMS: list[tuple[str, str, list[str]]] = [
      ["on(orange_block,red_block)", "on(yellow_block,orange_block)"]),
     ("paper_tower", "build a tower of the red, orange and yellow blocks from top to bottom",
      ["on(orange_block,yellow_block)", "on(red_block,orange_block)"]),
+    # a tower of these blocks: its bottom comes off what it stands on, when that is not in the tower
+    ("stack_of_3", "build a tower of blue, yellow", ["on(yellow_block,blue_block)", "on_table(blue_block)"]),
+    ("stack_of_3", "build a tower of red, yellow", ["on(yellow_block,red_block)"]),
     ("paper_tower", "make a stack of yellow, red in the blue tray",
      ["on(red_block,yellow_block)", "in(yellow_block,blue_tray)"]),
     ("paper_tower", "put the orange block between the two trays", [BETWEEN]),

@@ -51,6 +51,23 @@ TOWER = (
 class Task:
     kind: str
     sentence: str
+    colours: tuple[str, ...] = ()  # the block colours the sentence names (stack: upper, lower; tower: bottom first)
+    tray: str = ""  # the tray colour it names (colour-to-tray)
+
+
+def holds_in(w: World, task: Task) -> bool:
+    """Does the task hold in world ``w`` (the simulator's ground truth, not a photo)?"""
+    blocks = _blocks(w)
+    trays = {o.color: o.id for o in w.placed if o.kind == "tray"}
+    if task.kind == "matching":
+        return all(trays[b.color] in w.support_chain(b.id) for b in blocks if b.color in trays)
+    if task.kind == "colour-to-tray":
+        return all(trays[task.tray] in w.support_chain(b.id) for b in blocks if b.color == task.colours[0])
+    one = {c: next((b for b in blocks if b.color == c), None) for c in task.colours}
+    if any(b is None for b in one.values()):
+        return False
+    chain = list(task.colours) if task.kind == "tower" else list(reversed(task.colours))  # bottom first
+    return all(one[up].support == one[low].id for low, up in zip(chain, chain[1:], strict=False))  # type: ignore[union-attr]
 
 
 def _blocks(w: World) -> list:  # type: ignore[type-arg]
@@ -75,7 +92,7 @@ def task_for(w: World, kind: str, rng: np.random.Generator) -> Task | None:
             return None
         c, t = pairs[int(rng.integers(len(pairs)))]
         forms = TO_TRAY if per_colour[c] > 1 else TO_TRAY_ONE
-        return Task(kind, pick(forms).format(c=c, t=t))
+        return Task(kind, pick(forms).format(c=c, t=t), (c,), t)
     if kind == "stack":
         # "the red block" must name one block; the pair must not already be stacked that way.
         pairs = [(a, b) for a in unique for b in unique if a != b
@@ -83,12 +100,12 @@ def task_for(w: World, kind: str, rng: np.random.Generator) -> Task | None:
         if not pairs:
             return None
         a, b = pairs[int(rng.integers(len(pairs)))]
-        return Task(kind, pick(STACK).format(a=a, b=b))
+        return Task(kind, pick(STACK).format(a=a, b=b), (a, b))
     if kind == "tower":
         if len(unique) < 3:
             return None
         a, b, c = (str(x) for x in rng.choice(unique, size=3, replace=False))
-        return Task(kind, pick(TOWER).format(a=a, b=b, c=c))
+        return Task(kind, pick(TOWER).format(a=a, b=b, c=c), (a, b, c))
     raise ValueError(kind)
 
 

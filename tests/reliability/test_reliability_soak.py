@@ -19,7 +19,7 @@ from typing import Any
 
 import pytest
 from reliability_common import FIGURES, SLOW, SLOW_REASON, run_cli
-from soak_tasks import KINDS, varied_tasks
+from soak_tasks import KINDS, Task, varied_tasks
 
 INSTRUCTION = "put blocks in matching trays"
 
@@ -42,7 +42,17 @@ def soak_run(root: Path, seed: int, inject: int, instruction: str = INSTRUCTION)
         "replans": max(0, len(attempts) - 1), "robot_calls": len(o.robot_calls),
         "attempt_outcomes": [a.get("outcome") for a in attempts],
         "error": o.error_lines[-1] if o.error_lines else "",
+        "world": next((str(f) for f in (out / "world_after.json", out / "world_before.json") if f.is_file()), ""),
     }
+
+
+def truly_done(r: dict[str, Any], task: Any) -> bool | None:
+    """Whether the task holds in the simulator's own world after the run (None: no world was written)."""
+    from soak_tasks import holds_in
+
+    from plantorv.sim.world import World
+
+    return holds_in(World.load(Path(r["world"])), task) if r["world"] else None
 
 
 def clean_end(r: dict[str, Any]) -> list[str]:
@@ -81,9 +91,12 @@ def soak(root: Path, runs: int) -> list[dict[str, Any]]:
         inject = 1 if i % 4 == (i // 4) % 4 else 0  # one run in four, the task kind it falls on rotating
         print(f"soak {i + 1}/{runs}: seed {seed}, {task.kind}: {task.sentence!r}", flush=True)
         r = soak_run(root, seed=seed, inject=inject, instruction=task.sentence)
-        r.update(kind=task.kind, sentence=task.sentence, refused=r["code"] == 2 and r["robot_calls"] == 0)
+        r.update(kind=task.kind, sentence=task.sentence, refused=r["code"] == 2 and r["robot_calls"] == 0,
+                 true=truly_done(r, task))
         results.append(r)
     ok = sum(r["code"] == 0 for r in results)
+    # The robot's verdict comes from its own photo; the simulator knows better.
+    false_ok = [r for r in results if r["code"] == 0 and r["true"] is False]
     bad = [r for r in results if clean_end(r)]
     injected = [r for r in results if r["inject"]]
     lost = [r for r in results if "lost sight" in (r["reason"] or "")]
@@ -94,7 +107,8 @@ def soak(root: Path, runs: int) -> list[dict[str, Any]]:
     FIGURES.note("soak/solve", f"{ok}/{len(results)} verified ({100 * ok / max(1, len(results)):.0f} %); "
                  f"refused up front {sum(r['refused'] for r in results)}; "
                  f"with injected grasp slip {sum(r['code'] == 0 for r in injected)}/{len(injected)}; "
-                 f"'lost sight' {len(lost)}")
+                 f"'lost sight' {len(lost)}; verified but not so in the simulator's world {len(false_ok)}"
+                 + "".join(f"; e.g. seed {r['seed']} {r['sentence']!r}" for r in false_ok[:3]))
     for kind in KINDS:
         rs = [r for r in results if r["kind"] == kind]
         n_ok = sum(r["code"] == 0 for r in rs)
@@ -115,6 +129,18 @@ def test_one_solve_run_with_a_grasp_failure_ends_cleanly(tmp_path: Path) -> None
     FIGURES.add("soak/smoke", cases=1, passed=int(not clean_end(r)), crashes=int(r["code"] not in (0, 2)),
                 tracebacks=int(r["traceback"]))
     assert not clean_end(r), (clean_end(r), r)
+    if r["code"] == 0:  # verified by its own photo: and so in the simulator's world
+        assert truly_done(r, Task("matching", INSTRUCTION)) is True
+
+
+def test_every_soak_task_asks_what_its_world_does_not_hold_yet() -> None:
+    from soak_tasks import holds_in
+
+    from plantorv.sim.scenes import random_world
+
+    tasks = varied_tasks(24, first_seed=40000)
+    assert {t.kind for _, t in tasks} == set(KINDS)
+    assert not any(holds_in(random_world(seed, 1), t) for seed, t in tasks if t.kind != "tower")
 
 
 @pytest.mark.skipif(not SLOW and not os.environ.get("PLANTORV_SOAK_RUNS"), reason=SLOW_REASON)
@@ -146,6 +172,8 @@ def test_every_soak_sentence_reads_as_its_kind_on_the_worlds_ground_truth() -> N
     for seed, task in varied_tasks(24):
         state = build_state(load_scene_or_sim(f"sim:random:{seed}:1"))
         goal = parse_instruction(task.sentence, state)
-        assert {a.predicate for a in goal.atoms} == want[task.kind], (seed, task, goal.atoms)
-        if task.kind == "tower":
-            assert len(goal.atoms) == 2, (seed, task, goal.atoms)
+        on = [a for a in goal.atoms if a.predicate == "on"]
+        rest = {a.predicate for a in goal.atoms} - {"on"} if task.kind == "tower" else set()
+        assert {a.predicate for a in goal.atoms} - rest == want[task.kind], (seed, task, goal.atoms)
+        if task.kind == "tower":  # two on/2; its bottom on the table when it stands on another block
+            assert len(on) == 2 and rest <= {"on_table"}, (seed, task, goal.atoms)

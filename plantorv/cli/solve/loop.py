@@ -273,9 +273,9 @@ def run_solve(opts: SolveOptions, run: RunFolder, source: FrameSource, progress:
                 scene = None
                 st.status, st.detail = "skipped", "no frame after execution"
             else:
-                scene = perceive_capture(cap, opts)
+                before_scene, scene = scene, perceive_capture(cap, opts)
                 after = knowledge_of(scene)
-                scene, tracked = _reidentified(kb.state, scene, after.state, report.final_atoms)
+                scene, tracked = _reidentified(before_scene, kb.state, scene, after.state, report)
                 if tracked:
                     after = knowledge_of(scene)
                     run.write_text("tracked.txt", "\n".join(tracked) + "\n")
@@ -329,15 +329,26 @@ def _carried(first_goal: Any, first_state: Any, state: Any, exc: GoalError) -> A
                                                 "resolved": {}}), state)
 
 
-def _reidentified(before: Any, scene: Scene, after: Any, final_atoms: Any) -> tuple[Scene, list[str]]:
-    """The after-photo's objects, renamed where the robot's record says which known object a mask is."""
+def _reidentified(before_scene: Scene, before: Any, scene: Scene, after: Any, report: Any) -> tuple[Scene, list[str]]:
+    """The after-photo's objects read as the robot's record says they are: the stacks it built (one
+    mask for two blocks, misread colours), two blocks it left in a tray seen as one, then masks renamed
+    to the known object they are."""
     from plantorv.knowledge.track import reidentify
+    from plantorv.knowledge.track_stacks import resolve_stacks
+    from plantorv.knowledge.track_trays import resolve_trays
 
     places = ("in", "on", "on_table")
     start = {a for a in before.atoms if a.predicate in places}
-    end = {a for a in final_atoms if a.predicate in places}
+    end = {a for a in report.final_atoms if a.predicate in places}
     moved = {a.args[0] for a in start ^ end}
-    return reidentify(before, scene, after, end, moved)
+    scene, stacks = resolve_stacks(before_scene, before, scene, after, end, moved, report.final_boxes)
+    if stacks:
+        after = knowledge_of(scene).state
+    scene, trays = resolve_trays(before_scene, before, scene, after, end)
+    if trays:
+        after = knowledge_of(scene).state
+    scene, renamed = reidentify(before, scene, after, end, moved)
+    return scene, stacks + trays + renamed
 
 
 def _joints_of(robot: Any) -> tuple[float, ...] | None:

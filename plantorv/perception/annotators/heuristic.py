@@ -6,7 +6,8 @@
   table plane: a top face filling < 0.83 of its minimum-area rectangle is a ``cylinder`` (a disc fills
   π/4) — unless another object rests on it, which hides part of its top (the lower block of a stack);
   a cuboid whose longest side and height stay under 8 cm is a ``block``, a larger one a ``box``, and so is
-  one with an elongated footprint (≥ 1.3 : 1, over 5.8 cm long) whose top nothing hides.
+  one whose top nothing hides with an elongated footprint (≥ 1.3 : 1, over 5.8 cm long) or, standing on
+  the table or a tray floor, flat (over 5.8 cm long and less than 0.62 of that tall).
 * **Size class**: ``small`` when the longest of footprint sides and height is under 6 cm, else
   ``large``.
 * **Tag**: without labels, "<Colour> <shape>". With a closed label list every label is scored by the
@@ -66,6 +67,11 @@ BLOCK_MAX_M = 0.08
 # 6-8 cm start at 1.36 : 1.
 BOX_MIN_ASPECT = 1.3
 BOX_MIN_LONG_M = 0.058
+# A cuboid that long and less tall than this share of its long side is a box too (a flat one): measured on
+# 60 random scenes, blocks standing on the table or a tray floor reach 0.69, flat boxes 0.61. Only where it
+# stands low: the upper block of a stack shows less of its height.
+BOX_MAX_FLATNESS = 0.62
+LOW_STANDING_M = 0.015
 SMALL_MAX_M = 0.06
 # One kind of evidence (a shape word alone) is not enough to claim a label: the robot's grey cylindrical
 # base must not become the only cylinder in the list.
@@ -112,6 +118,11 @@ def _elongated(m: Measure) -> bool:
     return long_m >= BOX_MIN_LONG_M and long_m >= BOX_MIN_ASPECT * short_m
 
 
+def _flat(m: Measure, height: float) -> bool:
+    long_m = max(m.size_ab)
+    return long_m >= BOX_MIN_LONG_M and height < BOX_MAX_FLATNESS * long_m and m.low_m < LOW_STANDING_M
+
+
 def describe(ctx: FrameContext, seg: Segment, lab: np.ndarray | None = None, meas: Measure | None = None,
              covered: bool = False) -> Properties:
     """Colour, shape and size of one mask; ``covered``: another object rests on it."""
@@ -126,7 +137,7 @@ def describe(ctx: FrameContext, seg: Segment, lab: np.ndarray | None = None, mea
         if shape != "tray":
             if meas.top_fill < CYLINDER_FILL and not covered:
                 shape = "cylinder"
-            elif extent > BLOCK_MAX_M or (not covered and _elongated(meas)):
+            elif extent > BLOCK_MAX_M or (not covered and (_elongated(meas) or _flat(meas, height))):
                 shape = "box"
     size_class = "large" if extent is None or extent >= SMALL_MAX_M or shape == "tray" else "small"
     return Properties(color, c_conf, shape, size_class, extent)

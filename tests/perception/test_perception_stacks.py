@@ -136,3 +136,18 @@ def test_a_wider_block_on_a_narrower_one_of_its_colour_is_two_objects() -> None:
     tags, n = _perceive(w, scale)
     assert n == 4, tags
     assert tags["high"] == "purple block" and tags["low"] == "purple block", tags
+
+
+def test_blocks_of_neighbouring_colours_and_one_size_stacked_are_two_objects() -> None:
+    # One hue and one outline: only the colour of the faces changes, at one height. World 40045: an orange
+    # block on a brown one on a white one was seen as a tall "orange block" on the white one.
+    w = World(name="hues")
+    for oid, color, size, x, y, yaw in (("white", "white", (0.0377, 0.0404, 0.0398), 0.292, 0.2054, -0.489),
+                                        ("brown", "brown", (0.0318, 0.0382, 0.03), 0.2954, 0.2016, -0.5),
+                                        ("orange", "orange", (0.0346, 0.03, 0.0371), 0.2915, 0.201, -0.477)):
+        w.add(SimObject(id=oid, name=f"{color} block", kind="block", color=color, rgb=PALETTE[color], size_m=size), x, y, yaw)
+    w.add(_block("other", "blue", 0.04, 0.04), 0.30, -0.12, 0.0)
+    assert w.get("orange").support == "brown" and w.get("brown").support == "white"
+    sc, scene = perceive_world(w, 1.0, seed=3)
+    found = {m.gt_id for m in sc.matches if m.pred_id}
+    assert len(scene.objects) == 4 and found == {"white", "brown", "orange", "other"}, tags_by_object(sc, scene)

@@ -7,7 +7,7 @@
   π/4) — unless another object rests on it, which hides part of its top (the lower block of a stack);
   a cuboid whose longest side and height stay under 8 cm is a ``block``, a larger one a ``box``, and so is
   one whose top nothing hides with an elongated footprint (≥ 1.3 : 1, over 5.8 cm long) or, standing on
-  the table or a tray floor, flat (over 5.8 cm long and less than 0.62 of that tall).
+  the table or a tray floor, flat (over 5.8 cm long and less than 0.55 of that tall).
 * **Size class**: ``small`` when the longest of footprint sides and height is under 6 cm, else
   ``large``.
 * **Tag**: without labels, "<Colour> <shape>". With a closed label list every label is scored by the
@@ -67,10 +67,11 @@ BLOCK_MAX_M = 0.08
 # 6-8 cm start at 1.36 : 1.
 BOX_MIN_ASPECT = 1.3
 BOX_MIN_LONG_M = 0.058
-# A cuboid that long and less tall than this share of its long side is a box too (a flat one): measured on
-# 60 random scenes, blocks standing on the table or a tray floor reach 0.69, flat boxes 0.61. Only where it
-# stands low: the upper block of a stack shows less of its height.
-BOX_MAX_FLATNESS = 0.62
+# A cuboid that long and less tall than this share of its long side is a box too (a flat one). The
+# simulator's blocks are at least 0.64 as tall as long, measured down to 0.62 (a footprint reads ~5 mm
+# long); on 60 random scenes most flat boxes measure 0.28-0.55. Only where it stands low: the upper block
+# of a stack shows less of its height.
+BOX_MAX_FLATNESS = 0.55
 LOW_STANDING_M = 0.015
 SMALL_MAX_M = 0.06
 # One kind of evidence (a shape word alone) is not enough to claim a label: the robot's grey cylindrical

@@ -159,7 +159,7 @@ class GeometricSegmenter:
         _hollow_kinds(labels, h, ab, kinds)
         labels = absorb_rim_pieces(labels, h, chroma, cfg, kinds, ab)
         labels = split_standing(labels, h, cfg, kinds, ab, jumps)
-        labels = split_stacks(labels, h, ctx.points_camera, plane, kinds, fragment)
+        labels = split_stacks(labels, h, ctx.points_camera, plane, kinds, fragment, chroma)
         labels = absorb_specks(labels, depth, ctx.frame.rig.color.fx, cfg.min_object_area_m2, cfg.alone_area_m2)
 
         on_table = valid & over & (np.abs(h) < np.maximum(3.0 * sigma, 0.003))

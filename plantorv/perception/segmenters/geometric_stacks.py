@@ -13,6 +13,13 @@ A wider block on a narrower one shows no lower top face at all. Its outline, mea
 sight per 5 mm of height, steps out where the upper block starts: a mask whose upper part is markedly wider
 than anything just below it, keeps one width up to a level top face, and is a block's height tall on both
 sides is cut there (:func:`overhang_cut`). An open cup flares the same way but ends in a rim, not a lid.
+
+Two blocks of neighbouring colours and like size (orange on brown, pink on red) join in the colour cuts,
+whose chromaticity cannot tell a dark block from a shaded face of a bright one, and show neither cue. But
+a 5 mm band of the mask at any height holds the same faces of the object, lit the same way: where the
+band's colour (chromaticity, or intensity by more than :data:`TONE_STEP`) changes at one height and holds
+on both sides for 2 cm, between two block-sized parts under a rectangular lid, two materials meet there
+(:func:`colour_cut`). A can's label changes colour too, but its lid is round; a printed carton is larger.
 """
 
 from __future__ import annotations
@@ -182,6 +189,56 @@ def overhang_cut(hv: np.ndarray, ab: np.ndarray) -> float | None:
     return found
 
 
+TONE_STEP = 1.6  # intensity ratio across the cut (a brown block under an orange one: 2.6)
+HUE_STEP = 0.03  # rg-chromaticity distance across the cut
+STEADY = 0.35  # each side may vary by this share of the step across it
+WINDOW_M = 0.02
+LID_FILL = 0.85  # the upper part's top face fills this share of its bounding rectangle (a disc: 0.785)
+BLOCK_MAX_M = 0.08  # ... no side of a part longer (a printed carton has colour bands too)
+
+
+def _step(feat: np.ndarray) -> float:
+    """How far apart two band colours are, in steps: 1 = one :data:`TONE_STEP` or :data:`HUE_STEP`."""
+    return max(float(np.hypot(*(feat[0, :2] - feat[1, :2]))) / HUE_STEP,
+               abs(float(np.log(max(feat[0, 2], 1e-6) / max(feat[1, 2], 1e-6)))) / float(np.log(TONE_STEP)))
+
+
+def _block_lid(ab: np.ndarray) -> bool:
+    """A rectangular top face no longer than a block's."""
+    if ab.shape[0] < 10:
+        return False
+    pts = ab.astype(np.float32).reshape(-1, 1, 2)
+    (_, (w, h), _) = cv2.minAreaRect(pts)
+    hull = cv2.contourArea(cv2.convexHull(pts))
+    return 0 < max(w, h) <= BLOCK_MAX_M and hull / (w * h) >= LID_FILL
+
+
+def colour_cut(hs: np.ndarray, feat: np.ndarray, ab: np.ndarray) -> float | None:
+    """The height where the bands' colour steps between two block-high parts under a rectangular lid, or None."""
+    low, top = float(np.percentile(hs, 2)), float(np.percentile(hs, 98))
+    if top - low < 2 * MIN_LEVEL_M:
+        return None
+    edges = np.arange(low + BIN_M, top - TOP_BAND_M, BIN_M)  # the foot and the lit lid left out
+    bands = [(z, np.median(feat[(hs >= z) & (hs < z + BIN_M)], axis=0)) for z in edges
+             if int(np.count_nonzero((hs >= z) & (hs < z + BIN_M))) >= 20]
+    best: tuple[float, float] | None = None
+    n = round(WINDOW_M / BIN_M)
+    for i in range(n, len(bands) - n):
+        z = bands[i][0]  # the band where the colours meet: left out of both sides
+        if z - low < MIN_LEVEL_M - BIN_M or top - z < MIN_LEVEL_M:
+            continue
+        below = np.array([b for _, b in bands[i - n:i]])
+        above = np.array([b for _, b in bands[i + 1:i + 1 + n]])
+        mb, ma = np.median(below, axis=0), np.median(above, axis=0)
+        step = _step(np.stack([mb, ma]))
+        steady = max(max(_step(np.stack([b, mb])) for b in below), max(_step(np.stack([a, ma])) for a in above))
+        if step > 1.0 and steady < STEADY * step and (best is None or step > best[1]):
+            best = (z, step)
+    if best is None or best[0] - low > BLOCK_MAX_M or top - best[0] > BLOCK_MAX_M or not _block_lid(ab[hs > top - TOP_BAND_M]):
+        return None  # two parts, each a block's size
+    return best[0] + BIN_M / 2.0
+
+
 def _face_cut(levels: list[float], ok: np.ndarray, up: np.ndarray, hs: np.ndarray, ab: np.ndarray) -> float | None:
     """The cut height between two top faces a block apart (the lower one showing beside the upper), or
     None."""
@@ -199,7 +256,7 @@ def _face_cut(levels: list[float], ok: np.ndarray, up: np.ndarray, hs: np.ndarra
 
 
 def split_stacks(labels: np.ndarray, h: np.ndarray, points: np.ndarray, plane: Plane, kinds: dict[int, str],
-                 fragment: int) -> np.ndarray:
+                 fragment: int, chroma: np.ndarray | None = None) -> np.ndarray:
     """Cut every non-tray label whose top faces show two levels a block apart into two labels; the lower
     part is examined again (a stack of three)."""
     hh, ww = labels.shape
@@ -229,6 +286,8 @@ def split_stacks(labels: np.ndarray, h: np.ndarray, points: np.ndarray, plane: P
         cut = _face_cut(levels, ok, up, hs, ab)
         if cut is None:
             cut = overhang_cut(hs[ok], ab[ok])
+        if cut is None and chroma is not None:
+            cut = colour_cut(hs[ok], chroma[sl][ok], ab[ok])
         if cut is None:
             continue
         lower = ok & (hs <= cut)

@@ -96,3 +96,26 @@ def with_access(state: SymbolicState, poses: Mapping[str, ObjectPose]) -> Symbol
     on_pairs = [(a.args[0], a.args[1]) for a in state.atoms if a.predicate == "on"]
     kept = tuple(a for a in state.derived if a.predicate not in (HEMMED, FREES, OPENS))
     return state.model_copy(update={"derived": kept + tuple(access_atoms(poses, movable, clear, on_pairs))})
+
+
+def movable(state: SymbolicState, symbol: str) -> bool:
+    """Graspable, and not hemmed in where moving no one or two neighbours frees it."""
+    d = state.derived
+    stuck = Atom(predicate=HEMMED, args=(symbol,)) in d and not any(
+        (a.predicate == FREES and a.args[1] == symbol) or (a.predicate == OPENS and a.args[2] == symbol) for a in d)
+    return state.object(symbol).graspable and not stuck
+
+
+def why_not_movable(state: SymbolicState, symbol: str) -> str:
+    """Why a goal may not move ``symbol``, in words (the derived facts that say so)."""
+    d = set(state.derived)
+    why = []
+    if Atom(predicate=HEMMED, args=(symbol,)) in d:
+        why.append("hemmed in: no clear grasp between its neighbours or its tray's walls")
+    if Atom(predicate="fits_gripper", args=(symbol,)) not in d:
+        why.append("too wide for the 2F-85")
+    if Atom(predicate="depth_confident", args=(symbol,)) not in d:
+        why.append("its depth is uncertain")
+    if not any(a.predicate == "reachable" and a.args[0] == symbol for a in d):
+        why.append("out of reach")
+    return ", ".join(why) or "see plantorv explain"

@@ -27,6 +27,7 @@ from plantorv.errors import (
     UnknownWordError,
     UnreadableInstructionError,
 )
+from plantorv.knowledge.access import movable, why_not_movable
 from plantorv.knowledge.chunks import (
     AUX,
     DETERMINERS,
@@ -344,8 +345,8 @@ class Grammar:
                 why = f"{s} left out: no {o.color} tray"
             elif len(trays) > 1:
                 raise AmbiguousReferenceError(f"{s} matches several {o.color} trays ({', '.join(trays)}); name one")
-            elif collective and not self._movable(s):  # "the blocks": the ones the robot can move
-                why = f"{s} left out: not graspable ({self._why_not_graspable(s)})"
+            elif collective and not movable(self.state, s):  # "the blocks": the ones the robot can move
+                why = f"{s} left out: not graspable ({why_not_movable(self.state, s)})"
             else:
                 self.out.add(Atom(predicate="in", args=(s, trays[0])), "matching(O,T) → in(O,T)",
                              (self._phrase(s),), (Atom(predicate="matching", args=(s, trays[0])),))
@@ -372,35 +373,14 @@ class Grammar:
     def _graspable_only(self, np: NounPhrase, got: list[str]) -> list[str]:
         """A collective phrase ("each object", "the blocks") means the ones the robot can move; named
         objects ("the big box") are kept, and planning says why they cannot move."""
-        keep = [g for g in got if self._movable(g)]
+        keep = [g for g in got if movable(self.state, g)]
         dropped = [g for g in got if g not in keep]
         for g in dropped:
-            self.out.left_out.append(f"{g} left out: not graspable ({self._why_not_graspable(g)})")
+            self.out.left_out.append(f"{g} left out: not graspable ({why_not_movable(self.state, g)})")
         if not keep:
             raise GoalError(f"none of {np.text!r} can be grasped: "
-                            + "; ".join(f"{g}: {self._why_not_graspable(g)}" for g in dropped))
+                            + "; ".join(f"{g}: {why_not_movable(self.state, g)}" for g in dropped))
         return keep
-
-    def _movable(self, symbol: str) -> bool:
-        """Graspable, and not hemmed in where moving no one or two neighbours frees it (knowledge's access)."""
-        d = self.state.derived
-        stuck = Atom(predicate="hemmed", args=(symbol,)) in d and not any(
-            (a.predicate == "frees" and a.args[1] == symbol) or (a.predicate == "opens" and a.args[2] == symbol)
-            for a in d)
-        return self.state.object(symbol).graspable and not stuck
-
-    def _why_not_graspable(self, symbol: str) -> str:
-        d = set(self.state.derived)
-        why = []
-        if Atom(predicate="hemmed", args=(symbol,)) in d:
-            why.append("hemmed in: no clear grasp between its neighbours or its tray's walls")
-        if Atom(predicate="fits_gripper", args=(symbol,)) not in d:
-            why.append("too wide for the 2F-85")
-        if Atom(predicate="depth_confident", args=(symbol,)) not in d:
-            why.append("its depth is uncertain")
-        if not any(a.predicate == "reachable" and a.args[0] == symbol for a in d):
-            why.append("out of reach")
-        return ", ".join(why) or "see plantorv explain"
 
     def _resolve_targets(self, nps: list[NounPhrase], role: str) -> list[str]:
         out: list[str] = []

@@ -78,7 +78,7 @@
     :effect (and (at start (not (free ?a))) (at start (not (on_table ?o))) (at start (not (clear ?o)))
                  (at end (holding ?a ?o)) (at end (frees ?m ?h))))
 
-(:durative-action pick_from_region
+  (:durative-action pick_from_region
     :parameters (?a - arm ?o - item ?r - region)
     :duration (= ?duration (pick_time ?o))
     :condition (and (at start (free ?a)) (at start (on_table ?o)) (at start (at_region ?o ?r))

@@ -47,7 +47,8 @@ def next_object_id(objects: Iterable[SceneObject]) -> str:
     return f"obj_{n}"
 
 
-def _xy(o: ObjectSymbol) -> tuple[float, float] | None:
+def base_xy(o: ObjectSymbol) -> tuple[float, float] | None:
+    """Where ``o`` stands in the table plane of the base frame (None: no base-frame position)."""
     if o.position_m is None or o.frame != "base":
         return None
     return float(o.position_m[0]), float(o.position_m[1])
@@ -65,7 +66,7 @@ def expected_places(before: SymbolicState, final_atoms: Iterable[Atom], moved: s
     final = list(final_atoms)
     out: dict[str, tuple[tuple[float, float], float]] = {}
     for s, o in objects.items():
-        xy = _xy(o)
+        xy = base_xy(o)
         if s not in moved:
             if xy is not None:
                 out[s] = (xy, NEAR_M)
@@ -74,7 +75,7 @@ def expected_places(before: SymbolicState, final_atoms: Iterable[Atom], moved: s
             if a.args[:1] != (s,) or a.predicate not in ("on", "in") or a.args[1] not in objects:
                 continue
             dest = objects[a.args[1]]
-            dxy = _xy(dest)
+            dxy = base_xy(dest)
             if dxy is None or a.args[1] in moved and a.predicate == "in":
                 continue
             if a.predicate == "in" and dest.size_m is not None:  # anywhere on the tray's floor
@@ -105,7 +106,7 @@ def reidentify(before: SymbolicState, after: Scene, after_state: SymbolicState, 
         (ex, ey), radius = places[p.symbol]
         best: tuple[float, ObjectSymbol] | None = None
         for a in pool:
-            axy = _xy(a)
+            axy = base_xy(a)
             if a.scene_id in renamed or not _same_kind(a, p) or extra.get(class_of(a), 0) <= 0 or axy is None:
                 continue
             d = math.hypot(axy[0] - ex, axy[1] - ey)
@@ -123,16 +124,19 @@ def reidentify(before: SymbolicState, after: Scene, after_state: SymbolicState, 
         return after, []
     for n in notes:
         log.info("re-identified: %s", n)
-    objs = []
-    for o in after.objects:
-        known = renamed.get(o.id)
-        if known is None:
-            objs.append(o)
-            continue
-        attrs = o.attributes.model_copy(update={"color": known.color})
-        objs.append(o.model_copy(update={"tag": known.tag, "description": known.description or o.description,
-                                         "attributes": attrs}))
-    return after.model_copy(update={"objects": tuple(objs)}), notes
+    return after.model_copy(update={"objects": tuple(retagged(after.objects, renamed))}), notes
+
+
+def retagged(objects: Iterable[SceneObject], known: dict[str, ObjectSymbol]) -> list[SceneObject]:
+    """``objects``, those whose id ``known`` maps given that known object's tag, description and colour."""
+    out = []
+    for o in objects:
+        k = known.get(o.id)
+        if k is not None:
+            attrs = o.attributes.model_copy(update={"color": k.color})
+            o = o.model_copy(update={"tag": k.tag, "description": k.description or o.description, "attributes": attrs})
+        out.append(o)
+    return out
 
 
 def carry_goal(goal_atoms: Iterable[Atom], before: SymbolicState, after: SymbolicState) -> tuple[Atom, ...] | None:
@@ -152,10 +156,10 @@ def carry_goal(goal_atoms: Iterable[Atom], before: SymbolicState, after: Symboli
     mapping: dict[str, str] = {}
 
     def nearest(p: ObjectSymbol, cands: list[ObjectSymbol]) -> ObjectSymbol:
-        pxy = _xy(p)
+        pxy = base_xy(p)
         if pxy is None:
             return cands[0]
-        return min(cands, key=lambda c: math.inf if _xy(c) is None else math.dist(pxy, _xy(c) or pxy))
+        return min(cands, key=lambda c: math.inf if base_xy(c) is None else math.dist(pxy, base_xy(c) or pxy))
 
     def take(sym: str, prefer: Iterable[str] = ()) -> bool:
         if sym in mapping:

@@ -27,7 +27,7 @@ from collections.abc import Iterable, Mapping
 import numpy as np
 
 from plantorv.knowledge.state import Atom, ObjectSymbol, SymbolicState
-from plantorv.knowledge.track import NEAR_M, class_of, next_object_id
+from plantorv.knowledge.track import NEAR_M, class_of, next_object_id, retagged
 from plantorv.logs import get_logger
 from plantorv.model.scene import Scene, SceneObject
 
@@ -66,7 +66,9 @@ def resolve_stacks(before_scene: Scene, before: SymbolicState, after: Scene, aft
         if a.predicate != "on" or a.args[0] not in moved or not {*a.args} <= set(objs_b):
             continue  # only the stacks the robot built
         x, p = objs_b[a.args[0]], objs_b[a.args[1]]
-        pb, xb = (placed[p.symbol][:4] if p.symbol in placed else None) if p.symbol in moved else _box(p), _box(x)
+        where = placed.get(p.symbol) if p.symbol in moved else None  # P moved first: where execution left it
+        pb = where[:4] if where is not None else (None if p.symbol in moved else _box(p))
+        xb = _box(x)
         if pb is None or xb is None:
             continue
         here = [o for o in seen if o.scene_id not in used and _at(o, pb[:2])]
@@ -74,15 +76,14 @@ def resolve_stacks(before_scene: Scene, before: SymbolicState, after: Scene, aft
         swap = _swapped(here, x, p, pb, h_x)
         if swap is not None:
             lower, upper = swap
-            objects = _retag(objects, {lower.scene_id: p, upper.scene_id: x})
+            objects = retagged(objects, {lower.scene_id: p, upper.scene_id: x})
             used |= {lower.scene_id, upper.scene_id}
             notes.append(f"{lower.scene_id} ({lower.tag!r}) under {upper.scene_id} ({upper.tag!r}) where {x.symbol} was "
                          f"put on {p.symbol}: taken as {p.symbol} under {x.symbol}")
             continue
         merged = _merged(here, x, p, pb, h_x)
         if merged is not None:
-            where = placed.get(p.symbol) if p.symbol in moved else None
-            objects = _retag(_split(objects, before_scene, merged, p, pb[3] + h_x, h_x, where, after), {merged.scene_id: x})
+            objects = retagged(_split(objects, before_scene, merged, p, pb[3] + h_x, h_x, where, after), {merged.scene_id: x})
             used.add(merged.scene_id)
             notes.append(f"{merged.scene_id} ({merged.tag or merged.type}) reaches from {p.symbol}'s bottom to its "
                          f"top plus {x.symbol}'s height: taken as {x.symbol} on {p.symbol}, "
@@ -145,15 +146,4 @@ def _split(objects: list[SceneObject], before_scene: Scene, merged: ObjectSymbol
         old = old.model_copy(update={"position_base_m": centre, "position_camera_m": cam, "footprint_yaw_rad": yaw,
                                      "mask": None, "grasp_px": None, "grasp_depth_mm": None})
     out.append(old.model_copy(update={"id": next_object_id(out)}))
-    return out
-
-
-def _retag(objects: list[SceneObject], known: dict[str, ObjectSymbol]) -> list[SceneObject]:
-    out = []
-    for o in objects:
-        k = known.get(o.id)
-        if k is not None:
-            attrs = o.attributes.model_copy(update={"color": k.color})
-            o = o.model_copy(update={"tag": k.tag, "description": k.description or o.description, "attributes": attrs})
-        out.append(o)
     return out

@@ -19,12 +19,13 @@ into the image.
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Iterable
 
 import numpy as np
 
 from plantorv.knowledge.state import Atom, ObjectSymbol, SymbolicState
-from plantorv.knowledge.track import NEAR_M, class_of, next_object_id
+from plantorv.knowledge.track import NEAR_M, base_xy, class_of, next_object_id
 from plantorv.logs import get_logger
 from plantorv.model.mask import RLEMask
 from plantorv.model.scene import Scene, SceneObject
@@ -37,10 +38,6 @@ MAX_GAP_M = 0.04
 TOL_M = 0.012  # footprint and height noise of one block's measurement
 
 
-def _xy(o: ObjectSymbol) -> tuple[float, float] | None:
-    return None if o.position_m is None or o.frame != "base" else (float(o.position_m[0]), float(o.position_m[1]))
-
-
 def resolve_trays(before_scene: Scene, before: SymbolicState, after: Scene, after_state: SymbolicState,
                   final_atoms: Iterable[Atom]) -> tuple[Scene, list[str]]:
     """``after`` with each mask that holds two of the blocks the robot left in a tray cut in two."""
@@ -50,12 +47,8 @@ def resolve_trays(before_scene: Scene, before: SymbolicState, after: Scene, afte
     objs_b = {o.symbol: o for o in before.objects}
     scene_b = {o.id: o for o in before_scene.objects}
     in_after = {(a.args[0], a.args[1]) for a in after_state.atoms if a.predicate == "in"}
-    count_b: dict[tuple[str, str, str], int] = {}
-    for o in before.objects:
-        count_b[class_of(o)] = count_b.get(class_of(o), 0) + 1
-    count_a: dict[tuple[str, str, str], int] = {}
-    for o in after_state.objects:
-        count_a[class_of(o)] = count_a.get(class_of(o), 0) + 1
+    count_b = Counter(class_of(o) for o in before.objects)
+    count_a = Counter(class_of(o) for o in after_state.objects)
     left: dict[tuple[str, tuple[str, str, str]], list[ObjectSymbol]] = {}
     for a in final_atoms:
         if a.predicate == "in" and a.args[0] in objs_b and a.args[1] in objs_b:
@@ -65,7 +58,7 @@ def resolve_trays(before_scene: Scene, before: SymbolicState, after: Scene, afte
     notes: list[str] = []
     for (tray, k), known in sorted(left.items(), key=lambda kv: kv[0]):
         t_after = _counterpart(objs_b[tray], after_state)
-        if t_after is None or count_a.get(k, 0) >= count_b.get(k, 0):
+        if t_after is None or count_a[k] >= count_b[k]:
             continue
         seen = [o for o in after_state.objects if class_of(o) == k and (o.symbol, t_after.symbol) in in_after]
         shapes = [scene_b[p.scene_id] for p in sorted(known, key=lambda p: p.symbol) if p.scene_id in scene_b]
@@ -79,7 +72,7 @@ def resolve_trays(before_scene: Scene, before: SymbolicState, after: Scene, afte
             objects = [x for x in objects if x.id != o.scene_id] + [parts[0]]
             objects.append(parts[1].model_copy(update={"id": next_object_id(objects)}))
             n_seen += 1
-            count_a[k] = count_a.get(k, 0) + 1
+            count_a[k] += 1
             notes.append(f"{o.scene_id} ({o.tag or o.type}) in {tray} is as long as two of the {k[0] or k[1]}s the robot "
                          f"left there, end to end: counted as two")
     for n in notes:
@@ -89,11 +82,11 @@ def resolve_trays(before_scene: Scene, before: SymbolicState, after: Scene, afte
 
 def _counterpart(tray: ObjectSymbol, after_state: SymbolicState) -> ObjectSymbol | None:
     """The tray in the photo after: the one of its class where it stood (trays do not move)."""
-    xy = _xy(tray)
+    xy = base_xy(tray)
     if xy is None:
         return None
     cands = [(math.dist(xy, q), o) for o in after_state.objects
-             if class_of(o) == class_of(tray) and (q := _xy(o)) is not None]
+             if class_of(o) == class_of(tray) and (q := base_xy(o)) is not None]
     best = min(cands, key=lambda c: c[0], default=None)
     return best[1] if best is not None and best[0] <= NEAR_M else None
 
@@ -118,20 +111,19 @@ def _two(o: SceneObject, a: SceneObject, b: SceneObject, scene: Scene) -> tuple[
     u = np.array([math.cos(o.footprint_yaw_rad), math.sin(o.footprint_yaw_rad)])
     c = np.asarray(o.position_base_m[:2], dtype=float)
     bottom = o.position_base_m[2] - h / 2.0
-    ends = []
-    for shape, sign in ((a, -1.0), (b, 1.0)):
-        s = _sides(shape) or (0.0, 0.0)
-        along = (s[0] + s[1]) / 2.0  # its extent along the cut: between its sides, whichever way it is turned
+    ends, tops = [], []  # each part's box centre and top-face centre
+    for (long_s, short_s), part_h, sign in ((sa, a.size_m[2], -1.0), (sb, b.size_m[2], 1.0)):
+        along = (long_s + short_s) / 2.0  # its extent along the cut: between its sides, whichever way it is turned
         xy = c + sign * u * max(length / 2.0 - along / 2.0, 0.0)
-        ends.append((float(xy[0]), float(xy[1]), bottom + shape.size_m[2] / 2.0 if shape.size_m else bottom + h / 2.0))
+        ends.append((float(xy[0]), float(xy[1]), bottom + part_h / 2.0))
+        tops.append((float(xy[0]), float(xy[1]), bottom + part_h))
     assert scene.rig is not None and scene.rig.T_base_camera is not None
     T_camera_base = scene.rig.T_base_camera.inverse()  # noqa: N806 - frame naming
-    tops = np.array([[x, y, z + (s.size_m[2] / 2.0 if s.size_m else 0.0)] for (x, y, z), s in zip(ends, (a, b), strict=True)])
     cam = scene.rig.color
     if (cam.width, cam.height) != (scene.image_size.width, scene.image_size.height):
         cam = cam.scaled(scene.image_size.width, scene.image_size.height)
     centres_cam = T_camera_base.apply(np.array(ends))
-    px = cam.project(T_camera_base.apply(tops))
+    px = cam.project(T_camera_base.apply(np.array(tops)))
     if not np.all(np.isfinite(px)):
         return None
     mask = o.mask.decode()

@@ -56,7 +56,7 @@ def from_plane_frame(q: np.ndarray, plane: Plane) -> np.ndarray:
     return q @ basis
 
 
-def _rect(ab: np.ndarray) -> tuple[tuple[float, float], tuple[float, float], float, float]:
+def footprint_rect(ab: np.ndarray) -> tuple[tuple[float, float], tuple[float, float], float, float]:
     """Robust minimum-area rectangle of (N, 2) points in metres → centre, (w, h), angle (deg), fill.
 
     The orientation comes from cv2.minAreaRect; the extents along its two axes are then the 1st–99th
@@ -123,14 +123,14 @@ def measure(points: np.ndarray, plane: Plane, tray: bool = False, extra_ab: np.n
     if body.shape[0] < 5:
         body = ab
     if extra_ab is not None and len(extra_ab):
-        # Repeat the corners so the percentile trimming of _rect cannot discard them.
+        # Repeat the corners so the percentile trimming of footprint_rect cannot discard them.
         reps = max(1, int(0.02 * body.shape[0]))
         body = np.concatenate([body, np.repeat(np.asarray(extra_ab, dtype=float), reps, axis=0)])
-    center, size, ang, _ = _rect(body)
+    center, size, ang, _ = footprint_rect(body)
     # Shape cue from the top face alone: a disc fills ~π/4 of its rectangle, a box's top ~1; side faces
     # would blur the difference.
     top_ab = ab[hv >= top - max(TOP_BAND_M, 0.1 * (top - low))]
-    fill = _rect(top_ab)[3] if top_ab.shape[0] >= 5 else 1.0
+    fill = footprint_rect(top_ab)[3] if top_ab.shape[0] >= 5 else 1.0
     floor = None
     if tray:
         floor_pts = hv[hv < low + 0.3 * (top - low)]

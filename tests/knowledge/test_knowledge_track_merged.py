@@ -51,7 +51,7 @@ def test_one_mask_as_tall_as_the_stack_the_robot_built_is_both_blocks(seen_as: s
     assert objs["m"].tag == "red block" and objs["m"].size_m is not None
     assert objs["m"].size_m[2] == pytest.approx(H, abs=1e-6)
     restored = [o for o in fixed.objects if o.id not in ("t1", "m")]
-    assert [o.tag for o in restored] == ["white block"] and restored[0].position_base_m == (0.25, -0.10, H / 2)
+    assert [o.tag for o in restored] == ["white block"] and restored[0].position_base_m == pytest.approx((0.25, -0.10, H / 2))
     atoms = set(build_kb(fixed).state.atoms)
     assert _atom("on(red_block,white_block)") in atoms
 

@@ -275,9 +275,8 @@ def run_solve(opts: SolveOptions, run: RunFolder, source: FrameSource, progress:
             else:
                 before_scene, scene = scene, perceive_capture(cap, opts)
                 after = knowledge_of(scene)
-                scene, tracked = _reidentified(before_scene, kb.state, scene, after.state, report)
+                scene, after, tracked = _reidentified(before_scene, kb.state, scene, after, report)
                 if tracked:
-                    after = knowledge_of(scene)
                     run.write_text("tracked.txt", "\n".join(tracked) + "\n")
                 # The task's goal, checked by object class and count against the new scene (symbols are
                 # not stable across perceptions), and the goal re-grounded in the new scene.
@@ -329,10 +328,11 @@ def _carried(first_goal: Any, first_state: Any, state: Any, exc: GoalError) -> A
                                                 "resolved": {}}), state)
 
 
-def _reidentified(before_scene: Scene, before: Any, scene: Scene, after: Any, report: Any) -> tuple[Scene, list[str]]:
+def _reidentified(before_scene: Scene, before: Any, scene: Scene, after: Any, report: Any) -> tuple[Scene, Any, list[str]]:
     """The after-photo's objects read as the robot's record says they are: the stacks it built (one
     mask for two blocks, misread colours), two blocks it left in a tray seen as one, then masks renamed
-    to the known object they are."""
+    to the known object they are. ``after``: the photo's knowledge base, returned rebuilt where a rule
+    changed the scene."""
     from plantorv.knowledge.track import reidentify
     from plantorv.knowledge.track_stacks import resolve_stacks
     from plantorv.knowledge.track_trays import resolve_trays
@@ -341,14 +341,16 @@ def _reidentified(before_scene: Scene, before: Any, scene: Scene, after: Any, re
     start = {a for a in before.atoms if a.predicate in places}
     end = {a for a in report.final_atoms if a.predicate in places}
     moved = {a.args[0] for a in start ^ end}
-    scene, stacks = resolve_stacks(before_scene, before, scene, after, end, moved, report.final_boxes)
+    scene, stacks = resolve_stacks(before_scene, before, scene, after.state, end, moved, report.final_boxes)
     if stacks:
-        after = knowledge_of(scene).state
-    scene, trays = resolve_trays(before_scene, before, scene, after, end)
+        after = knowledge_of(scene)
+    scene, trays = resolve_trays(before_scene, before, scene, after.state, end)
     if trays:
-        after = knowledge_of(scene).state
-    scene, renamed = reidentify(before, scene, after, end, moved)
-    return scene, stacks + trays + renamed
+        after = knowledge_of(scene)
+    scene, renamed = reidentify(before, scene, after.state, end, moved)
+    if renamed:
+        after = knowledge_of(scene)
+    return scene, after, stacks + trays + renamed
 
 
 def _joints_of(robot: Any) -> tuple[float, ...] | None:

@@ -29,7 +29,7 @@ import numpy as np
 from scipy import ndimage
 
 from plantorv.model.scene import Plane
-from plantorv.perception.geometry import TOP_BAND_M
+from plantorv.perception.geometry import TOP_BAND_M, footprint_rect
 from plantorv.perception.plane import plane_basis
 
 UP_COS = 0.95  # |normal · plane normal| above which a point faces up (18°)
@@ -207,10 +207,8 @@ def _block_lid(ab: np.ndarray) -> bool:
     """A rectangular top face no longer than a block's."""
     if ab.shape[0] < 10:
         return False
-    pts = ab.astype(np.float32).reshape(-1, 1, 2)
-    (_, (w, h), _) = cv2.minAreaRect(pts)
-    hull = cv2.contourArea(cv2.convexHull(pts))
-    return 0 < max(w, h) <= BLOCK_MAX_M and hull / (w * h) >= LID_FILL
+    _, size, _, fill = footprint_rect(ab)
+    return 0 < max(size) <= BLOCK_MAX_M and fill >= LID_FILL
 
 
 def colour_cut(hs: np.ndarray, feat: np.ndarray, ab: np.ndarray) -> float | None:

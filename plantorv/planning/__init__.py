@@ -1,1 +1,6 @@
 """Planning layer: facts + goal → PDDL 2.1 durative problem → validated temporal plan."""
+
+import warnings
+
+# up-lpg imports pkg_resources (setuptools < 81 is declared for it), which warns on import on every run.
+warnings.filterwarnings("ignore", message="pkg_resources is deprecated", category=UserWarning)

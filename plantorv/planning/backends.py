@@ -24,11 +24,9 @@ class EnginePlanner:
     def check_available(cls) -> str | None:
         if cls.engine == "auto":
             if not any(engines.installed(e) for e in engines.PORTFOLIO):
-                return f"no planning engine installed; {engines.install_hint('lpg')}"
+                return f"no planning engine loads; lpg is {engines.load_error('lpg')}"
             return None
-        if not engines.installed(cls.engine):
-            return f"not installed; install with `{engines.install_hint(cls.engine)}`"
-        return None
+        return engines.load_error(cls.engine)
 
     def plan(self, state: SymbolicState, goal: Goal, scene_file: str | None = None) -> Plan:
         from plantorv.planning.solve import plan_goal

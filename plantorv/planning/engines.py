@@ -22,6 +22,7 @@ import os
 import signal
 import time
 import types
+import warnings
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection, wait
 from typing import Any
@@ -55,9 +56,32 @@ class EngineOutcome:
     message: str = ""
 
 
+_LOAD_ERRORS: dict[str, str | None] = {}
+
+
+def load_error(engine: str) -> str | None:
+    """Why the engine's module cannot be used (None: it imports). Found on a package that is installed
+    but does not import: up-lpg needs ``pkg_resources``, which setuptools 81 and later no longer ship and
+    a fresh Python 3.12 venv lacks; unified-planning's factory then drops the engine without a word."""
+    module, package = ENGINE_PACKAGES[engine]
+    if module not in _LOAD_ERRORS:
+        if importlib.util.find_spec(module) is None:
+            _LOAD_ERRORS[module] = f"not installed; install with `pip install {package}`"
+        else:
+            try:
+                with warnings.catch_warnings():  # pkg_resources' deprecation, on every run
+                    warnings.filterwarnings("ignore", message="pkg_resources is deprecated", category=UserWarning)
+                    importlib.import_module(f"{module}.lpg_planner" if module == "up_lpg" else module)
+                _LOAD_ERRORS[module] = None
+            except Exception as exc:  # noqa: BLE001 - any import failure makes the engine unusable
+                hint = " 'setuptools<81'" if "pkg_resources" in str(exc) else f" --force-reinstall {package}"
+                _LOAD_ERRORS[module] = (f"installed but fails to import ({type(exc).__name__}: {exc}); "
+                                        f"repair with `pip install{hint}`")
+    return _LOAD_ERRORS[module]
+
+
 def installed(engine: str) -> bool:
-    module, _ = ENGINE_PACKAGES[engine]
-    return importlib.util.find_spec(module) is not None
+    return load_error(engine) is None
 
 
 def install_hint(engine: str) -> str:
@@ -67,8 +91,9 @@ def install_hint(engine: str) -> str:
 def require(engine: str) -> None:
     if engine not in ENGINE_PACKAGES:
         raise PlanningError(f"unknown planning engine {engine!r}; choose auto or one of: {', '.join(ENGINE_PACKAGES)}")
-    if not installed(engine):
-        raise PlanningError(f"planning engine {engine} is not installed; install it with `{install_hint(engine)}`")
+    why = load_error(engine)
+    if why is not None:
+        raise PlanningError(f"planning engine {engine} is {why}")
 
 
 _LPG_PATCHED = False

@@ -30,6 +30,9 @@ COMMAND_MODULES: tuple[str, ...] = (
 )
 
 
+INTERRUPTED = 130  # 128 + SIGINT, what a shell reports for Ctrl-C
+
+
 def _version(value: bool) -> None:
     if value:
         typer.echo(f"plantorv {__version__}")
@@ -66,6 +69,14 @@ def _fail(message: str, code: int) -> int:
     return code
 
 
+def _usage_line(exc: Exception) -> str:
+    """Click's usage block (usage, a hint, a blank line, the error) as one line that names the help."""
+    message = " ".join(str(exc.format_message()).split())  # type: ignore[attr-defined]
+    ctx = getattr(exc, "ctx", None)
+    command = ctx.command_path if ctx is not None else "plantorv"
+    return f"{message} (see `{command} --help`)"
+
+
 def run(argv: Sequence[str] | None = None) -> int:
     """Run the CLI and return the exit code (for tests and :func:`main`)."""
     # -vv sets PLANTORV_DEBUG for this run only: an in-process caller's next run must not inherit it.
@@ -82,7 +93,7 @@ def run(argv: Sequence[str] | None = None) -> int:
 def _run(argv: Sequence[str] | None) -> int:
     app = build_app()
     try:
-        app(args=list(argv) if argv is not None else None, prog_name="plantorv", standalone_mode=False)
+        rv = app(args=list(argv) if argv is not None else None, prog_name="plantorv", standalone_mode=False)
     except PlantorvError as exc:
         if os.environ.get("PLANTORV_DEBUG"):
             traceback.print_exc()
@@ -90,20 +101,22 @@ def _run(argv: Sequence[str] | None) -> int:
     except typer.Exit as exc:
         return int(exc.exit_code or 0)
     except typer.Abort:
-        return _fail("aborted", 130)
+        return _fail("aborted", INTERRUPTED)
     except KeyboardInterrupt:
-        return _fail("interrupted", 130)
+        return _fail("interrupted", INTERRUPTED)
     except SystemExit as exc:
         return int(exc.code) if isinstance(exc.code, int) else (0 if exc.code is None else 1)
     except Exception as exc:  # noqa: BLE001 - last line of defence: one line, no traceback
         # typer vendors click; recognise its usage errors by class name rather than a private import.
         if any(c.__name__ == "ClickException" for c in type(exc).__mro__):
-            exc.show()  # type: ignore[attr-defined]
-            return int(exc.exit_code)  # type: ignore[attr-defined]
+            return _fail(_usage_line(exc), int(exc.exit_code))  # type: ignore[attr-defined]
         if os.environ.get("PLANTORV_DEBUG"):
             traceback.print_exc()
         return _fail(f"internal error: {type(exc).__name__}: {' '.join(str(exc).split())} (rerun with -vv for details)", 1)
-    return 0
+    # typer turns Ctrl-C into a returned 130 (not an exception) when not standalone; commands return None.
+    if rv == INTERRUPTED:
+        return _fail("interrupted", INTERRUPTED)
+    return int(rv) if isinstance(rv, int) else 0
 
 
 def main() -> None:

@@ -87,6 +87,9 @@ def solve(
     opts.joints = parse_joints(joints)
     source = _source(demo_scene, scene_dir, frame, rgb, depth, rig or cfg.rig, after_rgb, after_depth,
                      labels or cfg.perception.labels, scale)
+    from plantorv.cli.solve.preflight import preflight
+
+    preflight(opts, source)
     _run(instruction, opts, source, out or (Path(cfg.run.out_dir) if cfg.run.out_dir else None),
          {**cfg.redacted(), "source": source_desc or source.name}, started, t_enter)
 
@@ -200,6 +203,9 @@ def _run(instruction: str, opts: Any, source: Any, out: Path | None, config: dic
     except PlantorvError as exc:
         run.finish("failed", exc.one_line())
         run.publish_latest() if run.attempt else None
+        raise
+    except KeyboardInterrupt:
+        run.finish("interrupted", "interrupted by the user (Ctrl-C)")
         raise
     except BaseException as exc:
         run.finish("failed", f"{type(exc).__name__}: {exc}")

@@ -8,6 +8,20 @@ from collections.abc import Callable
 from pathlib import Path
 
 
+def _umask() -> int:
+    mask = os.umask(0o022)  # reading the umask means setting it; put it straight back
+    os.umask(mask)
+    return mask
+
+
+def _mode_for(target: Path) -> int:
+    """An existing file keeps its mode; a new one gets 0666 less the user's umask."""
+    try:
+        return target.stat().st_mode & 0o7777
+    except OSError:
+        return 0o666 & ~_umask()
+
+
 def write_atomic(path: str | Path, writer: Callable[[Path], object]) -> Path:
     """Call ``writer(tmp_path)`` on a temporary file next to ``path``, then rename it into place."""
     target = Path(path)
@@ -17,6 +31,7 @@ def write_atomic(path: str | Path, writer: Callable[[Path], object]) -> Path:
     tmp = Path(tmp_name)
     try:
         writer(tmp)
+        os.chmod(tmp, _mode_for(target))  # mkstemp makes 0600; the file gets what open() would give it
         os.replace(tmp, target)
     except BaseException:
         tmp.unlink(missing_ok=True)

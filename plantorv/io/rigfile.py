@@ -76,6 +76,33 @@ def parse_rig(text: str, source: str = "<rig>", default_name: str = "rig") -> RG
     )
 
 
+_TOP_KEYS = ("name", "notes", "description", "color", "depth", "depth_to_color", "unit_m", "T_base_camera")
+_TRANSFORM_KEYS = ("rotation", "translation_m")
+_SECTION_KEYS: dict[str, tuple[str, ...]] = {
+    "color": _CAMERA_KEYS, "depth": (*_CAMERA_KEYS, "unit_m"),
+    "depth_to_color": _TRANSFORM_KEYS, "T_base_camera": _TRANSFORM_KEYS,
+}
+
+
+def _check_keys(data: dict[str, Any], source: str) -> None:
+    """A misspelt key (``T_base_camerra``) would silently drop what it holds: refuse it, naming the
+    nearest known key. Keys starting ``x_`` are the user's own and are kept out of the check."""
+    import difflib
+
+    def check(keys: Any, known: tuple[str, ...], where: str) -> None:
+        for key in keys:
+            if isinstance(key, str) and (key in known or key.startswith("x_")):
+                continue
+            near = difflib.get_close_matches(str(key), known, n=1, cutoff=0.6)
+            hint = f"did you mean {near[0]!r}?" if near else f"known keys: {', '.join(known)}"
+            raise RigError(f"unknown key {key!r}{where}; {hint} (prefix your own keys with x_)", source=source)
+
+    check(data, _TOP_KEYS, "")
+    for section, known in _SECTION_KEYS.items():
+        if isinstance(data.get(section), dict):
+            check(data[section], known, f" in {section}")
+
+
 def _require_mapping(data: dict[str, Any], key: str, source: str) -> dict[str, Any]:
     section = data.get(key)
     if not isinstance(section, dict):
@@ -110,6 +137,7 @@ def _transform(section: dict[str, Any], source: str, field: str) -> Transform:
 
 
 def _parse_plantorv(data: dict[str, Any], source: str, default_name: str) -> RGBDRig:
+    _check_keys(data, source)
     color = _camera(_require_mapping(data, "color", source), source, "color")
     depth = None
     t_color_depth = None

@@ -24,11 +24,8 @@ MAX_INSTRUCTION_CHARS = 4000
 def parse_instruction(instruction: str, state: SymbolicState, *, parser: str = "grammar",
                       options: Mapping[str, Any] | Any | None = None) -> Goal:
     """Goal atoms for ``instruction`` over the objects of ``state``, checked against the KB."""
-    text = (instruction or "").strip()
-    if not text:
-        raise GoalError("the instruction is empty; say what to do, e.g. 'put the red block in the blue tray'")
-    if len(text) > MAX_INSTRUCTION_CHARS:
-        raise GoalError(f"the instruction is {len(text)} characters long; keep it under {MAX_INSTRUCTION_CHARS}")
+    precheck_instruction(instruction, parser="llm")  # the length checks only: the grammar runs below
+    text = instruction.strip()
     if not state.objects:
         raise GoalError("the scene has no objects, so no instruction can refer to anything")
     if parser == "grammar":
@@ -44,6 +41,28 @@ def parse_instruction(instruction: str, state: SymbolicState, *, parser: str = "
     else:
         goal = _backend_goal(parser, text, state, options)
     return finish(goal, state)
+
+
+def precheck_instruction(instruction: str, *, parser: str = "grammar",
+                         options: Mapping[str, Any] | Any | None = None) -> None:
+    """What can be refused before any photo: an empty or overlong sentence, and, for the grammar with no
+    LLM to hand it to, one with no action word (no verb, relation or tower word), which no scene can
+    make readable."""
+    from plantorv.knowledge.chunks import RELATIONS, TOWER_WORDS, VERBS, goal_sentences, tokenize
+
+    text = (instruction or "").strip()
+    if not text:
+        raise GoalError("the instruction is empty; say what to do, e.g. 'put the red block in the blue tray'")
+    if len(text) > MAX_INSTRUCTION_CHARS:
+        raise GoalError(f"the instruction is {len(text)} characters long; keep it under {MAX_INSTRUCTION_CHARS}")
+    if parser != "grammar" or llm_configured(options):
+        return
+    action = VERBS | TOWER_WORDS | {phrase[0] for phrase, _ in RELATIONS}
+    toks = [t for s in goal_sentences(text)[0] for t in tokenize(s)]
+    if not any(t in action for t in toks):
+        raise UnreadableInstructionError(
+            f"cannot read {_short(text)!r}: it has no action (e.g. 'put the red block in the blue tray', "
+            "'stack the red block on the blue block', 'build a tower of red, blue, green')")
 
 
 def llm_configured(options: Mapping[str, Any] | Any | None) -> bool:

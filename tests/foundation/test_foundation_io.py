@@ -26,7 +26,7 @@ depth: {width: 640, height: 576, fx: 504.7, fy: 504.8, cx: 324.9, cy: 339.2, uni
         distortion_model: rational_polynomial, distortion: [1, 0.5, 0, 0, 0.01, 1.1, 0.6, 0.02]}
 depth_to_color: {rotation: [[1, 0, 0], [0, 1, 0], [0, 0, 1]], translation_m: [-0.032, 0, 0.002]}
 T_base_camera: {rotation: [[0, -1, 0], [-1, 0, 0], [0, 0, -1]], translation_m: [0.3, 0.0, 0.9]}
-extra_key_is_fine: true
+x_extra_key_is_fine: true
 """
 
 ROS_RIG = """

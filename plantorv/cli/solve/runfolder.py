@@ -41,6 +41,23 @@ def default_run_dir(root: str | Path = "runs") -> Path:
     return out
 
 
+def _clear_previous_run(root: Path) -> None:
+    """A reused run folder must never mix two runs: a previous run's files go; other files stop the run."""
+    entries = [p for p in root.iterdir() if not p.name.startswith(".")]
+    if not entries:
+        return
+    if not (root / "run.json").is_file():
+        raise InputError("the run folder is not empty and holds no earlier run (no run.json); "
+                         "give a new or empty folder", source=root, field="--out")
+    attempts = [p for p in entries if p.is_dir() and p.name.startswith("attempt_")]
+    names = {"run.json"} | {f.name for d in attempts for f in d.iterdir() if f.is_file()}
+    for d in attempts:
+        shutil.rmtree(d)
+    for p in entries:
+        if p.is_file() and p.name in names:
+            p.unlink()
+
+
 def _versions() -> dict[str, str]:
     from importlib import metadata
 
@@ -82,6 +99,7 @@ class RunFolder:
             raise InputError("the run folder path exists and is not a folder", source=root, field="--out")
         try:
             root.mkdir(parents=True, exist_ok=True)
+            _clear_previous_run(root)
             probe = root / ".write-test"
             probe.write_text("")
             probe.unlink()
@@ -193,9 +211,15 @@ def report_text(data: dict[str, Any]) -> str:
         f"outcome:     {data.get('outcome')}" + (f" — {data['reason']}" if data.get("reason") else ""),
         f"started:     {data.get('started')}   plantorv {data.get('versions', {}).get('plantorv', '?')}",
     ]
-    for a in data.get("attempts", []):
-        extra = ", ".join(f"{k}={v}" for k, v in a.items() if k not in ("attempt", "why", "outcome"))
-        lines.append(f"attempt {a.get('attempt')}: {a.get('outcome')} ({a.get('why')})" + (f"; {extra}" if extra else ""))
+    attempts = data.get("attempts", [])
+    for i, a in enumerate(attempts):
+        # Each attempt's reason is the next one's "why" and the last one's is the run's: said once.
+        why = a.get("why")
+        if i > 0 and why == attempts[i - 1].get("reason"):
+            why = f"after attempt {attempts[i - 1].get('attempt')}"
+        skip = {"attempt", "why", "outcome"} | ({"reason"} if i == len(attempts) - 1 and a.get("reason") == data.get("reason") else set())
+        extra = ", ".join(f"{k}={v}" for k, v in a.items() if k not in skip)
+        lines.append(f"attempt {a.get('attempt')}: {a.get('outcome')} ({why})" + (f"; {extra}" if extra else ""))
     timings = data.get("timings_s", {})
     if timings:
         total = sum(timings.values())

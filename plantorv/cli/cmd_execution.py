@@ -146,12 +146,24 @@ def _floats(text: str, n: tuple[int, ...], option: str) -> list[float]:
     return values
 
 
+DEFAULT_MARKER_SIZE_M = 0.05
+
+
+def _warn(message: str) -> None:
+    typer.echo(f"plantorv: warning: {message}", err=True)
+
+
 def calibrate(
     rig_file: Path = typer.Argument(..., help="plantorv rig YAML to update (T_base_camera)."),
     image: Path = typer.Option(None, "--image", help="(a) Colour image showing the marker on the robot base."),
-    marker_offset: str = typer.Option(None, "--marker-offset", help="(a) T_base_marker as x,y,z[,yaw_deg] (marker flat, face up)."),
+    marker_offset: str = typer.Option(None, "--marker-offset", help="(a) T_base_marker as x,y,z[,yaw_deg]: the marker flat, face "
+                                      "up, its centre at x,y,z (m) in the base frame, turned yaw_deg about base z from base x to the "
+                                      "marker's x axis (OpenCV's marker frame: x right, y up on the printed face, z out of it, as in "
+                                      "a dataset's aruco.yaml); or 'dataset' for the T_base_base_marker of the image's aruco.yaml."),
+    depth: Path = typer.Option(None, "--depth", help="(a) Depth image of the same view: checks the marker size by distance."),
     observations: Path = typer.Option(None, "--observations", help="(b) JSON list of {image, T_base_tcp_ur} (marker on the gripper)."),
-    marker_size: float = typer.Option(0.05, "--marker-size", help="Marker side in metres (black square)."),
+    marker_size: float = typer.Option(None, "--marker-size", help="Marker side in metres (black square); default: the dataset's "
+                                      "aruco.yaml beside the image, else 0.05."),
     marker_id: int = typer.Option(2, "--marker-id", help="ArUco id."),
     dictionary: str = typer.Option("DICT_6X6_250", "--dictionary", help="ArUco dictionary."),
     method: str = typer.Option("park", "--method", help="(b) Hand-eye method: tsai, park, horaud, andreff, daniilidis."),
@@ -164,25 +176,49 @@ def calibrate(
 
     from plantorv.errors import InputError
     from plantorv.execution import calibration as cal
+    from plantorv.execution import calibration_checks as checks
     from plantorv.execution.poses import TcpPose
     from plantorv.io.images import read_rgb
     from plantorv.io.rigfile import load_rig
     from plantorv.model.transform import Transform
 
-    if not (marker_size > 0):
+    if marker_size is not None and not (marker_size > 0):
         raise InputError(f"--marker-size must be positive, got {marker_size}", field="--marker-size")
     rig = load_rig(rig_file)
     if (image is None) == (observations is None):
         raise InputError("give either --image with --marker-offset (marker on the base) or --observations (marker on the gripper)")
+    dataset = checks.dataset_markers(image if image is not None else observations)
+    side = marker_size or (dataset.side_m if dataset is not None and dataset.side_m else None)
+    assumed = [] if side is not None else [f"assumed a {DEFAULT_MARKER_SIZE_M:g} m marker (no --marker-size, no aruco.yaml "
+                                           "beside the image): measure its black square and pass --marker-size"]
+    side = side or DEFAULT_MARKER_SIZE_M
+    if marker_size is None and dataset is not None and dataset.side_m:
+        typer.echo(f"marker size {side:g} m from {dataset.path}")
+    warnings = checks.size_warnings(side, dataset, None) if marker_size is not None else []
     if image is not None:
         if marker_offset is None:
             raise InputError("--image needs --marker-offset x,y,z[,yaw_deg] (where the marker sits on the base)", field="--marker-offset")
-        v = _floats(marker_offset, (3, 4), "--marker-offset")
-        yaw = math.radians(v[3]) if len(v) == 4 else 0.0
-        # Marker flat and face up: its z axis is base z; yaw turns it about that axis.
-        c, s = math.cos(yaw), math.sin(yaw)
-        t_base_marker = Transform.from_rt(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]), np.array(v[:3]))
-        result = cal.from_base_marker(read_rgb(image), rig.color, t_base_marker, marker_size, marker_id, dictionary, str(image))
+        if marker_offset.strip() == "dataset":
+            if dataset is None or dataset.T_base_base_marker is None:
+                raise InputError("--marker-offset dataset needs an aruco.yaml with T_base_base_marker beside the image",
+                                 field="--marker-offset")
+            t_base_marker = dataset.T_base_base_marker
+        else:
+            v = _floats(marker_offset, (3, 4), "--marker-offset")
+            yaw = math.radians(v[3]) if len(v) == 4 else 0.0
+            # Marker flat and face up: its z axis is base z; yaw turns it about that axis.
+            c, s = math.cos(yaw), math.sin(yaw)
+            t_base_marker = Transform.from_rt(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]), np.array(v[:3]))
+        rgb = read_rgb(image)
+        result = cal.from_base_marker(rgb, rig.color, t_base_marker, side, marker_id, dictionary, str(image))
+        if depth is not None:
+            from plantorv.io.framefile import load_frame
+            from plantorv.perception.registration import register_depth
+
+            corners = cal.detect(rgb, dictionary, marker_id, str(image))
+            t_camera_marker, _ = cal.marker_pose(corners, side, rig.color)
+            implied = checks.depth_implied_side(corners, t_camera_marker, side, register_depth(load_frame(image, depth, rig).depth_m(), rig))
+            warnings = checks.size_warnings(side, dataset if marker_size is not None else None, implied)
     else:
         try:
             items = json.loads(observations.read_text(encoding="utf-8"))
@@ -204,7 +240,10 @@ def calibrate(
                 raise InputError(f"T_base_tcp_ur must be 6 numbers: {exc}", source=observations, field=f"[{i}]") from exc
             images.append(read_rgb(path))
             names.append(str(path))
-        result = cal.eye_to_hand_from_images(images, poses, rig.color, marker_size, marker_id, dictionary, method, names)
+        result = cal.eye_to_hand_from_images(images, poses, rig.color, side, marker_id, dictionary, method, names)
+    residual_px = result.residual_value if result.method == "base-marker" else None
+    for w in assumed + warnings + checks.pose_warnings(result.T_base_camera, residual_px):
+        _warn(w)
     written = cal.write_T_base_camera(rig_file, result.T_base_camera, out)
     t = result.T_base_camera.t
     typer.echo(f"T_base_camera ({result.method}, {result.observations} observation(s)): "

@@ -29,9 +29,9 @@ bench: $(STAMP)
 	$(BIN)/python -m bench
 
 # The full reliability suites (corpus also in fresh processes, 200 solve runs, 10,000 fuzzed targets);
-# one process (-n 0) so the figures table at the end covers every suite.
+# one process (-n 0) so the figures table at the end covers every suite; -s shows each soak run as it starts.
 reliability: $(STAMP)
-	PLANTORV_RELIABILITY=1 $(BIN)/python -m pytest -n 0 -p no:cacheprovider -q -rfEX tests/reliability
+	PLANTORV_RELIABILITY=1 $(BIN)/python -m pytest -n 0 -p no:cacheprovider -q -s -rfEX tests/reliability
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache build *.egg-info

@@ -6,6 +6,7 @@ import argparse
 import importlib
 import pkgutil
 import sys
+import time
 import traceback
 from pathlib import Path
 
@@ -16,6 +17,10 @@ def _fmt(x: float | None) -> str:
     if x is None:
         return "-"
     return f"{x * 1000:.1f} ms" if x < 1 else f"{x:.2f} s"
+
+
+def _minutes(seconds: float) -> str:
+    return f"{seconds:.0f} s" if seconds < 90 else f"{seconds / 60:.1f} min"
 
 
 def main() -> int:
@@ -31,18 +36,20 @@ def main() -> int:
     here = Path(__file__).parent
     rows: list[Row] = []
     failed = 0
-    for info in sorted(pkgutil.iter_modules([str(here)]), key=lambda m: m.name):
-        if not info.name.startswith("bench_"):
-            continue
-        if args.only and info.name != f"bench_{args.only}":
-            continue
+    todo = [m.name for m in sorted(pkgutil.iter_modules([str(here)]), key=lambda m: m.name)
+            if m.name.startswith("bench_") and (not args.only or m.name == f"bench_{args.only}")]
+    t_start = time.perf_counter()
+    for k, name in enumerate(todo):
+        elapsed = time.perf_counter() - t_start
+        # Remaining time from the mean so far: rough (the modules differ), but never silent.
+        eta = f", about {_minutes(elapsed / k * (len(todo) - k))} left" if k else ""
+        print(f"bench [{k + 1}/{len(todo)}] {name} ... ({_minutes(elapsed)} so far{eta})", file=sys.stderr, flush=True)
         try:
-            print(f"bench: {info.name} ...", file=sys.stderr, flush=True)
-            mod = importlib.import_module(f"bench.{info.name}")
+            mod = importlib.import_module(f"bench.{name}")
             rows.extend(mod.run(quick=args.quick))
         except Exception:  # a broken benchmark must not hide the others
             failed += 1
-            print(f"benchmark {info.name} failed:", file=sys.stderr)
+            print(f"benchmark {name} failed:", file=sys.stderr)
             traceback.print_exc()
     from rich.console import Console
     from rich.table import Table

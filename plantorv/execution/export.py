@@ -25,12 +25,21 @@ FORMATS = ("unicode", "ascii", "dot", "xml", "png", "svg")
 
 
 def text_tree(root: py_trees.behaviour.Behaviour, *, ascii_only: bool = False, status: bool = True) -> str:
-    render = py_trees.display.ascii_tree if ascii_only else py_trees.display.unicode_tree
-    return str(render(root, show_status=status))
+    # py_trees picks its symbols from sys.stdout's encoding as it was at import, so unicode_tree gives
+    # ascii under a pipe or pytest: the symbols are passed explicitly.
+    symbols = py_trees.display.ascii_symbols if ascii_only else py_trees.display.unicode_symbols
+    return str(py_trees.display._generate_text_tree(root, show_status=status, symbols=symbols))
 
 
 def dot_text(root: py_trees.behaviour.Behaviour) -> str:
-    return str(py_trees.display.dot_tree(root).to_string())
+    graph = py_trees.display.dot_tree(root)
+    graph.set_name(_dot_id(root.name))  # py_trees names every graph "pastafarianism"
+    return str(graph.to_string())
+
+
+def _dot_id(name: str) -> str:
+    ident = "".join(c if c.isalnum() else "_" for c in name).strip("_")
+    return ident if ident and not ident[0].isdigit() else f"tree_{ident}"
 
 
 def render_image(root: py_trees.behaviour.Behaviour, fmt: str) -> bytes:

@@ -46,6 +46,7 @@ class ExecutionReport:
     # symbol → (x, y, bottom, top, yaw) in the base frame where the robot left each object it knows
     final_boxes: dict[str, tuple[float, float, float, float, float]] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)  # what was done after the tree stopped (objects set down)
+    simulated: bool = False  # duration_s is simulated time (sim, mock), not wall time
 
     @property
     def goal_reached(self) -> bool:
@@ -57,7 +58,7 @@ class ExecutionReport:
         return self.failed_action.reason if self.failed_action else None
 
     def summary(self) -> str:
-        lines = [f"{'succeeded' if self.success else 'FAILED'}: {len(self.actions)} actions, {self.ticks} ticks, {self.duration_s:.1f} s, {len(self.commands)} robot commands"]
+        lines = [f"{'succeeded' if self.success else 'FAILED'}: {len(self.actions)} actions, {self.ticks} ticks, {self.duration_s:.1f} s{' simulated' if self.simulated else ''}, {len(self.commands)} robot commands"]
         for r in self.actions:
             why = f"  ({r.reason})" if r.reason else ""
             lines.append(f"  a{r.index:<3} {r.status:<8} {r.label} @{r.arm}{why}")
@@ -165,7 +166,7 @@ def execute_plan(
     commands = [c for r in robots.values() for c in r.commands]
     final = frozenset(_release_blackboard(ctx.namespace))
     return ExecutionReport(compiled.root.status == Status.SUCCESS, ticks, clock_robot.clock() - t0, records, commands, failed,
-                           final, plan.goal, _boxes(belief), notes)
+                           final, plan.goal, _boxes(belief), notes, simulated=bool(getattr(clock_robot, "simulated", False)))
 
 
 def _boxes(belief: Belief | None) -> dict[str, tuple[float, float, float, float, float]]:

@@ -336,7 +336,8 @@ def test_parsing_helpers() -> None:
     assert match_label("Red", LABELS) == UNKNOWN_TAG
 
 
-def test_concurrency_is_bounded(tmp_path: Path) -> None:
+def test_concurrency_is_bounded(tmp_path: Path, caplog: pytest.LogCaptureFixture) -> None:
+    caplog.set_level(logging.INFO, logger="plantorv.perception")
     rgb, _ = blocks_image()
     lock = threading.Lock()
     state = {"now": 0, "max": 0}
@@ -365,6 +366,8 @@ def test_concurrency_is_bounded(tmp_path: Path) -> None:
         out = ann.annotate(make_ctx(rgb, LABELS), segs)
     assert len(out) == 7 and len(srv.requests) == 7
     assert state["max"] == 2  # parallel, but never more than the bound
+    progress = [r.getMessage() for r in caplog.records if "answers in" in r.getMessage()]
+    assert len(progress) == 7 and progress[-1].split(": ")[1].startswith("7/7 answers")  # a line per answer
 
 
 def test_slow_vlm_past_the_timeout_is_a_one_line_error(tmp_path: Path) -> None:

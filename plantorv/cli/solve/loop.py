@@ -304,7 +304,9 @@ def run_solve(opts: SolveOptions, run: RunFolder, source: FrameSource, progress:
         unmet = [a for a, v in verified.items() if not v] + lost
         if report.success and holds and not unmet:
             run.end_attempt("verified", actions=len(plan.actions))
-            progress("verify", f"all {len(verified)} goal atoms hold", True)
+            regrounded = sum(k.endswith(" (re-grounded)") for k in verified)
+            again = ", and again as re-read from the new photo" if regrounded else ""
+            progress("verify", f"all {len(verified) - regrounded} goal atoms hold{again}", True)
             return SolveResult("verified", run.attempt, verified, None, replans)
         why = f"action failed: {report.reason}" if not report.success else f"unmet after execution: {', '.join(unmet) or 'goal not re-grounded'}"
         run.end_attempt("replan" if replans < opts.max_replans else "failed", actions=len(plan.actions), reason=why)

@@ -15,8 +15,9 @@ public endpoint (a local vLLM/Ollama endpoint needs none). The key is never logg
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
@@ -196,17 +197,32 @@ class VlmClient:
                         f"expected JSON ({excerpt})")
         return None
 
+    def _progress(self, done: int, total: int, t0: float) -> None:
+        """One line per answer of a batch (``-v``): a frame of 30 objects is 30 calls of seconds each."""
+        if total > 1:
+            took = time.perf_counter() - t0
+            log.info("%s: %d/%d answers in %.1f s, about %.0f s left", self.config.model, done, total, took,
+                     took / done * (total - done))
+
     def map(self, fn: Callable[[T], R], items: Iterable[T]) -> list[R]:
         """``fn`` over ``items`` with at most ``concurrency`` in flight; results in input order.
 
         Every finished call has already been cached when a later one raises, so a rerun resumes.
         """
         seq = list(items)
+        t0 = time.perf_counter()
         if self.config.concurrency <= 1 or len(seq) <= 1:
-            return [fn(x) for x in seq]
+            out = []
+            for k, x in enumerate(seq):
+                out.append(fn(x))
+                self._progress(k + 1, len(seq), t0)
+            return out
         pool = ThreadPoolExecutor(max_workers=self.config.concurrency, thread_name_prefix="plantorv-vlm")
         try:
             futures = [pool.submit(fn, x) for x in seq]
+            for k, f in enumerate(as_completed(futures)):
+                f.result()  # the first failure stops the batch
+                self._progress(k + 1, len(seq), t0)
             return [f.result() for f in futures]
         finally:
             # On a failure, drop the queued calls (in-flight ones finish and are cached).

@@ -162,7 +162,7 @@ def rect_polygon(m: Measure, away_ab: tuple[float, float] | None = None) -> np.n
         return corners
     depth = max(m.size_ab) - min(m.size_ab)
     swept = np.concatenate([corners, corners + depth * np.asarray(away_ab, dtype=float)])
-    return swept[cv2.convexHull(swept.astype(np.float32), returnPoints=False).ravel()]
+    return swept[np.asarray(cv2.convexHull(swept.astype(np.float32), returnPoints=False), dtype=np.intp).ravel()]
 
 
 def polygon_overlap(a: np.ndarray, b: np.ndarray) -> float:

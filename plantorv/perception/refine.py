@@ -143,4 +143,4 @@ def _largest_parts(m: np.ndarray, share: float = 0.05) -> np.ndarray:
     areas = stats[1:, cv2.CC_STAT_AREA]
     keep = np.zeros(n, dtype=bool)
     keep[1:] = areas >= share * areas.max()
-    return np.asarray(keep[lab])
+    return np.asarray(keep[np.asarray(lab, dtype=np.intp)])

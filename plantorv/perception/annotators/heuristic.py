@@ -107,9 +107,13 @@ def _covered(i: int, measures: list[Measure | None], segments: list[Segment]) ->
     m = measures[i]
     if m is None:
         return False
+    # Our visible footprint misses the hidden back, by up to half of what rests on it: the lower block of
+    # a stack seen past a neighbour may show one side face only. What rests on us starts at our top; an
+    # object behind us shows its lowest visible point higher, where our top hides the rest of it.
     return any(
-        j != i and o is not None and segments[j].kind_hint != "tray" and o.low_m >= m.top_m - 0.01
-        and rect_contains(m, o.center_ab, margin=0.02)  # our visible footprint misses the hidden back
+        j != i and o is not None and segments[j].kind_hint != "tray"
+        and m.top_m - 0.01 <= o.low_m <= m.top_m + 0.015
+        and rect_contains(m, o.center_ab, margin=0.02 + 0.5 * min(o.size_ab))
         for j, o in enumerate(measures)
     )
 

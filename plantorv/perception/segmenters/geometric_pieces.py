@@ -36,7 +36,7 @@ def big_components(core: np.ndarray, fragment: int) -> np.ndarray:
     n, labels, stats, _ = cv2.connectedComponentsWithStats(core.astype(np.uint8), connectivity=4)
     keep = np.zeros(n, dtype=bool)
     keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= fragment
-    return np.where(keep[labels], labels, 0).astype(np.int32)
+    return np.where(keep[np.asarray(labels, dtype=np.intp)], labels, 0).astype(np.int32)
 
 
 def colour_pieces(cand: np.ndarray, valid: np.ndarray, raised: np.ndarray, depth: np.ndarray, feat: np.ndarray,

@@ -162,6 +162,11 @@ def pick(belief: Belief, step: MotionStep, start: TcpPose, cfg: MotionConfig) ->
     obj = belief.pose_of(step.object)
     z = obj.top_m[2] - _grasp_depth(obj, cfg)
     grasp = placement.choose_grasp(belief, step.object, z)
+    if grasp.tip_z is not None:  # shallow: over a rim or a neighbour that leaves no room lower down
+        z = grasp.tip_z
+        belief.grasp_depths[obj.scene_id] = obj.top_m[2] - z
+    else:
+        belief.grasp_depths.pop(obj.scene_id, None)
     tcp = along_tool_x(*obj.xy, grasp.yaw, grasp.shift_m)
     pts, clear_z = plan_traverse(belief, _xy(start), tcp, None, cfg)
     wps = _shape(start, tcp[0], tcp[1], z, grasp.yaw, cfg, Waypoint(name="close", kind="grip", width_m=0.0),
@@ -180,7 +185,7 @@ def place_target(belief: Belief, step: MotionStep, cfg: MotionConfig, tool_yaw: 
     """Where the held object goes and with which tool yaw and opening; raises when nowhere is clear."""
     kind, target = step.target_kind, step.target
     obj = belief.pose_of(step.object)
-    depth = _grasp_depth(obj, cfg)
+    depth = _grasp_depth(obj, cfg, belief)
     if kind == "tray" and target:
         bottom = belief.pose_of(target).top_m[2] + cfg.tray_drop_m
         spot = placement.tray_spot(belief, step.object, target, bottom, depth, tool_yaw)
@@ -205,7 +210,7 @@ def place_target(belief: Belief, step: MotionStep, cfg: MotionConfig, tool_yaw: 
 def place(belief: Belief, step: MotionStep, start: TcpPose, cfg: MotionConfig) -> Primitive:
     obj = belief.pose_of(step.object)
     tgt, spot = place_target(belief, step, cfg, _yaw_of(start))  # the object turns with the tool
-    z = tgt.bottom_z + obj.height_m - _grasp_depth(obj, cfg)
+    z = tgt.bottom_z + obj.height_m - _grasp_depth(obj, cfg, belief)
     tcp = along_tool_x(tgt.x, tgt.y, spot.tool_yaw, belief.grasp_shifts.get(obj.scene_id, 0.0))
     pts, clear_z = plan_traverse(belief, _xy(start), tcp, obj, cfg)
     wps = _shape(start, tcp[0], tcp[1], z, spot.tool_yaw, cfg, Waypoint(name="open", kind="release", width_m=spot.opening_m),

@@ -187,6 +187,9 @@ class Belief:
         self.grasp_offsets: dict[str, float] = {}
         # TCP offset from the held object's centre along the tool x axis (a grasp slid along the faces).
         self.grasp_shifts: dict[str, float] = {}
+        # scene id → how far below the held object's top the fingertips closed, when not the default
+        # (a shallow grasp over a tray's rim)
+        self.grasp_depths: dict[str, float] = {}
         # tray symbol → how many objects the plan puts into it: a tray that receives only one object
         # gets it in the middle, clear of the walls (easier to see again); otherwise cells leave room.
         self.tray_arrivals: dict[str, int] = {}
@@ -212,7 +215,7 @@ class Belief:
         """An independent belief to try an action's primitives on (poses are immutable values)."""
         b = Belief(self.poses, self.symbols, self.state, self.rig)
         b.problems, b.grasp_offsets = dict(self.problems), dict(self.grasp_offsets)
-        b.grasp_shifts = dict(self.grasp_shifts)
+        b.grasp_shifts, b.grasp_depths = dict(self.grasp_shifts), dict(self.grasp_depths)
         b.tray_arrivals = dict(self.tray_arrivals)
         b.stack_arrivals = dict(self.stack_arrivals)
         return b
@@ -270,3 +273,4 @@ class Belief:
         self.poses[sid] = self.poses[sid].moved_to(x, y, bottom_z, yaw)
         self.grasp_offsets.pop(sid, None)
         self.grasp_shifts.pop(sid, None)
+        self.grasp_depths.pop(sid, None)

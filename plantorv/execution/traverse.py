@@ -38,7 +38,10 @@ _MAX_VIAS = 3
 AROUND_MARGIN_M = 0.02  # between the tool's sweep and the tall object a detour passes
 
 
-def grasp_depth(obj: ObjectPose, cfg: MotionConfig) -> float:
+def grasp_depth(obj: ObjectPose, cfg: MotionConfig, belief: Belief | None = None) -> float:
+    """How far below ``obj``'s top the fingertips close: as its grasp did, if the belief holds it."""
+    if belief is not None and obj.scene_id in belief.grasp_depths:
+        return belief.grasp_depths[obj.scene_id]
     return geometry_grasp_depth(obj, cfg.finger_depth_m)
 
 
@@ -63,7 +66,7 @@ def clear_height(belief: Belief, start_xy: tuple[float, float], end_xy: tuple[fl
     not be swept through at the default height). Only the corridor counts: a bottle elsewhere on the
     table must not lift every traverse out of the UR3's reach at the far edge of the workspace."""
     tops = [o.top_z for o in _in_corridor(belief, start_xy, end_xy, carried)]
-    return (max(tops) if tops else 0.0) + _hanging(carried, cfg) + TRANSIT_CLEARANCE_M
+    return (max(tops) if tops else 0.0) + _hanging(belief, carried, cfg) + TRANSIT_CLEARANCE_M
 
 
 def _in_corridor(belief: Belief, a: Point, b: Point, carried: ObjectPose | None) -> list[Obstacle]:
@@ -73,9 +76,9 @@ def _in_corridor(belief: Belief, a: Point, b: Point, carried: ObjectPose | None)
     return [o for o in obstacles(belief.poses.values(), exclude) if corridor.overlaps(o.footprint)]
 
 
-def _hanging(carried: ObjectPose | None, cfg: MotionConfig) -> float:
+def _hanging(belief: Belief, carried: ObjectPose | None, cfg: MotionConfig) -> float:
     """How far what the tool carries hangs below the fingertips."""
-    return (carried.height_m - grasp_depth(carried, cfg)) if carried is not None else 0.0
+    return (carried.height_m - grasp_depth(carried, cfg, belief)) if carried is not None else 0.0
 
 
 def closest_approach(a: tuple[float, float], b: tuple[float, float], c: tuple[float, float]) -> float:
@@ -141,7 +144,7 @@ def plan_traverse(belief: Belief, start_xy: Point, end_xy: Point, carried: Objec
     if height <= cfg.transit_z_m or len(pts) != 2:
         return pts, height
     half = _sweep_half(belief, carried)
-    lift = _hanging(carried, cfg) + TRANSIT_CLEARANCE_M
+    lift = _hanging(belief, carried, cfg) + TRANSIT_CLEARANCE_M
     tall = sorted((o for o in _in_corridor(belief, start_xy, end_xy, carried) if o.top_z + lift > cfg.transit_z_m),
                   key=lambda o: -o.top_z)
     (sx, sy), (ex, ey) = start_xy, end_xy

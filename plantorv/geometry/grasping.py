@@ -121,6 +121,7 @@ class Grasp:
     opening_m: float
     across_m: float  # object extent between the fingers
     shift_m: float = 0.0  # TCP offset from the object's centre along the tool x axis (along the pads)
+    tip_z: float | None = None  # fingertip height when not the one asked for (a shallow grasp)
 
 
 def hit_names(hits: list[Obstacle]) -> str:
@@ -146,10 +147,34 @@ def grasp_depth(p: ObjectPose, finger_depth_m: float = FINGER_DEPTH_M) -> float:
     return finger_depth(p.height_m, finger_depth_m)
 
 
+# A shallow grasp: a block standing proud of a tray's rim (or of its neighbours) with no room beside it
+# down at the usual depth is held by its top part instead, its pads at least this far down its faces.
+MIN_FINGER_DEPTH_M = 0.008
+SHALLOW_MARGIN_M = 0.003  # fingertips this far above the highest thing they would have touched
+
+
 def find_grasp(me: ObjectPose, poses: Iterable[ObjectPose], tip_z: float, exclude: Sequence[str] = ()
                ) -> tuple[Grasp | None, list[Obstacle]]:
     """The first clear grasp of ``me`` among ``poses`` (fingertips at ``tip_z``), and everything the
-    fingers hit on the way there (empty with no grasp: the object is wider than the stroke)."""
+    fingers hit on the way there (empty with no grasp: the object is wider than the stroke). With none
+    at ``tip_z``, the fingertips go up over what they hit while :data:`MIN_FINGER_DEPTH_M` of the
+    object stays between the pads (the grasp then carries its ``tip_z``)."""
+    poses = list(poses)
+    grasp, hits = _find_grasp_at(me, poses, tip_z, exclude)
+    tip, seen = tip_z, list(hits)
+    while grasp is None and hits:
+        tip = max(h.top_z for h in hits) + SHALLOW_MARGIN_M
+        if me.top_m[2] - tip < MIN_FINGER_DEPTH_M:
+            break
+        grasp, hits = _find_grasp_at(me, poses, tip, exclude)
+        seen += hits
+        if grasp is not None:
+            return replace(grasp, tip_z=tip), seen
+    return grasp, seen
+
+
+def _find_grasp_at(me: ObjectPose, poses: Iterable[ObjectPose], tip_z: float, exclude: Sequence[str] = ()
+                   ) -> tuple[Grasp | None, list[Obstacle]]:
     yaws = [(me.yaw_rad, me.width_m, me.length_m)]
     if yaw_period(me.length_m, me.width_m) < math.pi:  # near-square: the other two faces too, least wrist turn first
         yaws.append((wrap_yaw(me.yaw_rad + math.pi / 2, math.pi), me.length_m, me.width_m))

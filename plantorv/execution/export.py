@@ -24,10 +24,19 @@ from plantorv.execution.leaves import (
 FORMATS = ("unicode", "ascii", "dot", "xml", "png", "svg")
 
 
+# py_trees' unicode symbols differ from its ascii ones only in the status marks, so an unticked tree printed
+# the same either way; these use the behaviour-tree notation (→ sequence, ? fallback, ⇉ parallel).
+UNICODE_SYMBOLS = {
+    **py_trees.display.unicode_symbols,
+    "sequence_with_memory": "Ⓜ→", "sequence_without_memory": "→", "selector_with_memory": "Ⓜ?",
+    "selector_without_memory": "?", "parallel": "⇉", "decorator": "◇", "behaviour": "•",
+}
+
+
 def text_tree(root: py_trees.behaviour.Behaviour, *, ascii_only: bool = False, status: bool = True) -> str:
-    # py_trees picks its symbols from sys.stdout's encoding as it was at import, so unicode_tree gives
-    # ascii under a pipe or pytest: the symbols are passed explicitly.
-    symbols = py_trees.display.ascii_symbols if ascii_only else py_trees.display.unicode_symbols
+    # py_trees picks its symbols from sys.stdout's encoding as it was at import (ascii under a pipe or
+    # pytest), so they are passed explicitly.
+    symbols = py_trees.display.ascii_symbols if ascii_only else UNICODE_SYMBOLS
     return str(py_trees.display._generate_text_tree(root, show_status=status, symbols=symbols))
 
 

@@ -151,7 +151,10 @@ def test_exports_text_dot_and_groot_xml() -> None:
     assert "a0 move_to_tray(b_red, t_red) @arm1" in uni and "a1 motion" in uni
     asc = text_tree(compiled.root, ascii_only=True)
     assert asc.isascii()
-    assert dot_text(compiled.root).startswith(("digraph", "strict digraph"))
+    assert not uni.isascii() and uni != asc  # whatever encoding stdout had when py_trees was imported
+    dot = dot_text(compiled.root)
+    assert dot.startswith(("digraph", "strict digraph")) and "pastafarianism" not in dot
+    assert "plan_tray_sorting" in dot.split("{")[0], dot.split("{")[0]
     root = ET.fromstring(bt_xml(compiled.root))
     assert root.get("BTCPP_format") == "4" and root.get("main_tree_to_execute") == "Plan"
     tree = root.find("BehaviorTree")

@@ -141,3 +141,23 @@ def test_a_reused_run_folder_holds_only_the_new_run(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="not empty and holds no earlier run"):
         RunFolder.create(other, INSTRUCTION, {})
     assert (other / "IMG_1.png").is_file()
+
+
+def test_report_says_each_reason_once() -> None:
+    from plantorv.cli.solve.runfolder import report_text
+
+    first, second = "action failed: grasp missed on red_block", "unmet after execution: in(red_block,red_tray)"
+    text = report_text({"instruction": INSTRUCTION, "outcome": "failed", "reason": second, "attempts": [
+        {"attempt": 1, "why": "initial", "outcome": "replan", "reason": first},
+        {"attempt": 2, "why": first, "outcome": "failed", "reason": second}]})
+    assert text.count(first) == 1 and text.count(second) == 1, text
+    assert "attempt 2: failed (after attempt 1)" in text
+
+
+def test_the_solve_summary_counts_atoms_and_says_simulated_seconds(tmp_path: Path, cli) -> None:  # type: ignore[no-untyped-def]
+    r = cli("solve", "put the blue blocks in the blue tray", "--demo", "colors", "-o", tmp_path / "run")
+    assert r.code == 0, r.err
+    goal = json.loads((tmp_path / "run" / "verify.json").read_text(encoding="utf-8"))["atoms"]
+    n = sum(not k.endswith("(re-grounded)") for k in goal)
+    assert f"all {n} goal atoms hold" in r.err and f"all {len(goal)} goal" not in r.err.replace(f"all {n} goal", "")
+    assert " s simulated, " in r.err

@@ -20,6 +20,7 @@ import importlib.util
 import multiprocessing as mp
 import os
 import signal
+import sys
 import time
 import types
 import warnings
@@ -197,6 +198,10 @@ def _tamer_static_fluents(problem: Any) -> None:
 
 def _solve_in_child(conn: Connection, engine: str, problem: Any) -> None:
     os.setpgid(0, 0)  # own group: the parent kills planner binaries with us
+    # Forked while the parent's progress spinner thread may hold stdout's or stderr's lock (Python 3.12
+    # warns about fork in a threaded process): this child writes through fresh streams of its own.
+    sys.stdout = os.fdopen(os.dup(1), "w", buffering=1)
+    sys.stderr = os.fdopen(os.dup(2), "w", buffering=1)
     t0 = time.perf_counter()
     try:
         from unified_planning.engines import PlanGenerationResultStatus as S

@@ -66,10 +66,10 @@ def choose_grasp(belief: Belief, symbol: str, tip_z: float) -> Grasp:
         return grasp
     if not hits:
         raise ExecutionError(
-            f"object {me.scene_id!r} is {me.width_m * 1000:.0f} mm across; the 2F-85 opens to {GRIPPER_MAX_WIDTH_M * 1000:.0f} mm"
+            f"object {symbol} ({me.scene_id}) is {me.width_m * 1000:.0f} mm across; the 2F-85 opens to {GRIPPER_MAX_WIDTH_M * 1000:.0f} mm"
         )
     raise ExecutionError(
-        f"no clear grasp for {symbol!r}: the open fingers would touch {hit_names(hits)} at every gripper yaw "
+        f"no clear grasp for {symbol!r}: the open fingers would touch {hit_names(hits, belief.names)} at every gripper yaw "
         "and position along the faces; move the neighbour first or re-plan"
     )
 
@@ -146,7 +146,7 @@ def region_spot(belief: Belief, symbol: str, region: str, bottom_z: float, grasp
     if spot is None:
         raise ExecutionError(
             f"region {region!r} has no free spot for {symbol!r} within {radius * 1000:.0f} mm of its centre "
-            f"({cx:.3f}, {cy:.3f}): {hit_names(search.hits) or 'the object does not fit'} in the way"
+            f"({cx:.3f}, {cy:.3f}): {hit_names(search.hits, belief.names) or 'the object does not fit'} in the way"
         )
     return spot
 
@@ -214,6 +214,6 @@ def block_spot(belief: Belief, symbol: str, lower_symbol: str, bottom_z: float, 
     spot = search.try_spot(*lower.xy, _squared(tool_yaw, lower.yaw_rad))
     if spot is None:
         raise ExecutionError(
-            f"cannot place {symbol!r} on top of {lower_symbol}: {hit_names(search.hits)} would be touched by it or the opening fingers"
+            f"cannot place {symbol!r} on top of {lower_symbol}: {hit_names(search.hits, belief.names)} would be touched by it or the opening fingers"
         )
     return spot

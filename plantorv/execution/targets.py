@@ -223,6 +223,11 @@ class Belief:
     def scene_id(self, symbol: str) -> str:
         return self.symbols.get(symbol, symbol)
 
+    @property
+    def names(self) -> dict[str, str]:
+        """scene id → plan symbol: how errors name what is in the way."""
+        return {sid: sym for sym, sid in self.symbols.items()}
+
     def pose_of(self, symbol: str) -> ObjectPose:
         sid = self.scene_id(symbol)
         if sid not in self.poses:

@@ -11,7 +11,7 @@ along the faces, and every opening the stroke allows; the first clear one wins (
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 
 from plantorv.geometry.placing import (
@@ -81,8 +81,10 @@ class Obstacle:
     top_z: float
     part: str = ""  # "wall" / "floor" for the parts of a tray
 
-    def describe(self) -> str:
-        return f"the wall of tray {self.owner!r}" if self.part == "wall" else repr(self.owner)
+    def describe(self, names: Mapping[str, str] | None = None) -> str:
+        """``names``: scene id → plan symbol, so errors name objects as the plan does (with the id)."""
+        who = f"{names[self.owner]} ({self.owner})" if names and self.owner in names else repr(self.owner)
+        return f"the wall of tray {who}" if self.part == "wall" else who
 
 
 def pose_footprint(p: ObjectPose, x: float | None = None, y: float | None = None, yaw: float | None = None) -> Footprint:
@@ -124,10 +126,10 @@ class Grasp:
     tip_z: float | None = None  # fingertip height when not the one asked for (a shallow grasp)
 
 
-def hit_names(hits: list[Obstacle]) -> str:
+def hit_names(hits: list[Obstacle], names: Mapping[str, str] | None = None) -> str:
     seen: dict[str, None] = {}
     for h in hits:
-        seen.setdefault(h.describe(), None)
+        seen.setdefault(h.describe(names), None)
     return ", ".join(seen)
 
 

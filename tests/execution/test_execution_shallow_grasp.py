@@ -69,3 +69,15 @@ def test_the_pick_and_the_place_use_the_shallow_depth(monkeypatch: pytest.Monkey
     release = next(w for w in placed.waypoints if w.name == "descend")
     # fingertips at the block's bottom + its height − the depth it was gripped at
     assert release.pose is not None and release.pose.position_m[2] == pytest.approx(cfg.place_gap_m + me.height_m - depth, abs=1e-9)
+
+
+def test_a_hemmed_block_is_named_as_the_plan_names_it() -> None:
+    from plantorv.errors import ExecutionError
+    from plantorv.execution.placement import choose_grasp
+    from plantorv.execution.targets import Belief
+    from plantorv.knowledge.state import SymbolicState
+
+    me = _wedged(0.04)
+    belief = Belief({"b": me, "tray": TRAY}, {"b_sym": "b", "t_sym": "tray"}, SymbolicState(objects=()))
+    with pytest.raises(ExecutionError, match=r"no clear grasp for 'b_sym': .*the wall of tray t_sym \(tray\)"):
+        choose_grasp(belief, "b_sym", me.top_m[2] - grasp_depth(me))

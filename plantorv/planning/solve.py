@@ -16,6 +16,7 @@ from plantorv.planning.domains import DOMAINS, choose_domain, domain_text
 from plantorv.planning.partial_order import derive_orderings
 from plantorv.planning.plan import Plan
 from plantorv.planning.problem import build_problem
+from plantorv.planning.separation import EPSILON_S, separate
 from plantorv.planning.simplify import drop_round_trips
 from plantorv.planning.task import Task, build_task
 
@@ -143,7 +144,7 @@ def plan_goal(
         if len(kept) < len(outcome.actions):
             log.info("dropped %d actions of round trips from the %s plan", len(outcome.actions) - len(kept), outcome.engine)
             up_plan = convert.to_up_plan(problem, kept)
-        accepted["plan"] = up_plan
+        accepted["plan"] = _separated(problem, kept, up_plan, outcome.engine)
         return True
 
     winner, outcomes = engines.race(problem, names, timeout_s, accept, schedule(names, task))
@@ -154,6 +155,25 @@ def plan_goal(
         raise PlanningError(msg)
     log.info("plan from %s in %.3f s", winner.engine, winner.seconds)
     return _to_plan(task, dom, goal, problem, accepted["plan"], winner.engine, scene_file, time.perf_counter() - t0)
+
+
+def _separated(problem: Any, actions: list[engines.RawAction], up_plan: Any, engine: str) -> Any:
+    """The plan with dependent happenings ε apart (:mod:`separation`), validated again; the earliest such
+    schedule first, then one that starts nothing earlier than the engine did; else the engine's plan."""
+    for from_zero in (True, False):
+        spaced = separate(problem, actions, from_zero=from_zero)
+        if spaced is None:
+            continue
+        try:
+            candidate = convert.to_up_plan(problem, spaced)
+            convert.validate(problem, candidate, engine)
+        except PlanningError as exc:
+            log.info("ε-separated schedule rejected: %s", exc)
+            continue
+        return candidate
+    log.warning("the %s plan keeps happenings closer than %s s (PDDL 2.1 validators may reject it)", engine,
+                float(EPSILON_S))
+    return up_plan
 
 
 def _failure(

@@ -1,0 +1,97 @@
+"""PDDL 2.1 ε-separation: dependent happenings at least :data:`EPSILON_S` apart.
+
+LPG puts an arm's next action 0.0001 s after its previous one ends, and two happenings of interfering
+actions may fall on one instant. unified-planning's validator (exact fractions) accepts any positive gap,
+but PDDL 2.1 validators assume an ε between dependent happenings (VAL's default tolerance, 0.01 s) and
+reject mutex happenings at one instant. :func:`separate` reschedules a valid plan so that every pair of
+happenings of two interfering actions (one writes what the other reads or writes, arms and locks
+included) keeps its order and lies ε apart, durations unchanged: a simple temporal network over the
+actions' start times, solved for the earliest starts by Bellman-Ford (longest paths). Actions that do
+not interfere are left free, so two arms' branches may start together.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from typing import Any
+
+from plantorv.logs import get_logger
+from plantorv.planning.convert import ground_all
+from plantorv.planning.engines import RawAction
+
+log = get_logger("planning")
+
+EPSILON_S = Fraction(1, 100)  # VAL's default tolerance; Tamer's own separation
+
+
+def _touch(problem: Any, actions: list[RawAction]) -> list[tuple[frozenset[Any], frozenset[Any]]]:
+    """(read or written, written) atoms of each action, internal predicates included."""
+    out = []
+    for _, name, params, _ in actions:
+        g = ground_all(problem.action(name), params)
+        writes = frozenset(g["add"]) | frozenset(g["del"])
+        out.append((frozenset(g["cond"]) | writes, writes))
+    return out
+
+
+def constraints(problem: Any, actions: list[RawAction], eps: Fraction = EPSILON_S) -> list[tuple[int, int, Fraction]]:
+    """``(i, j, c)``: start_j ≥ start_i + c, for every ordered happening pair of interfering actions."""
+    starts = [Fraction(a[0]) for a in actions]
+    durs = [Fraction(a[3]) for a in actions]
+    touch = _touch(problem, actions)
+    out: list[tuple[int, int, Fraction]] = []
+    for i in range(len(actions)):
+        for j in range(i + 1, len(actions)):
+            (t_i, w_i), (t_j, w_j) = touch[i], touch[j]
+            if w_i.isdisjoint(t_j) and w_j.isdisjoint(t_i):
+                continue
+            for off_i in (Fraction(0), durs[i]):
+                for off_j in (Fraction(0), durs[j]):
+                    a, b = starts[i] + off_i, starts[j] + off_j
+                    if a < b or (a == b and (starts[i], i) <= (starts[j], j)):  # i's happening first (ties: i)
+                        out.append((i, j, off_i - off_j + eps))
+                    else:
+                        out.append((j, i, off_j - off_i + eps))
+    return out
+
+
+def earliest_starts(n: int, cons: list[tuple[int, int, Fraction]], lower: list[Fraction]) -> list[Fraction] | None:
+    """The earliest starts ≥ ``lower`` meeting every constraint; None when they contradict each other."""
+    s = list(lower)
+    for _ in range(n + 1):
+        changed = False
+        for i, j, c in cons:
+            if s[j] < s[i] + c:
+                s[j] = s[i] + c
+                changed = True
+        if not changed:
+            return s
+    return None  # a positive cycle: no schedule keeps every order ε apart
+
+
+def separate(problem: Any, actions: list[RawAction], eps: Fraction = EPSILON_S,
+             from_zero: bool = True) -> list[RawAction] | None:
+    """``actions`` rescheduled with every dependent pair of happenings ``eps`` apart (None: impossible).
+    ``from_zero``: starts as early as the constraints allow; else no action starts before it did."""
+    if not actions:
+        return []
+    cons = constraints(problem, actions, eps)
+    lower = [Fraction(0)] * len(actions) if from_zero else [Fraction(a[0]) for a in actions]
+    s = earliest_starts(len(actions), cons, lower)
+    if s is None:
+        log.info("no ε-separated schedule keeps this plan's order (durations too close)")
+        return None
+    return [(_decimal(s[k]), name, params, dur) for k, (_, name, params, dur) in enumerate(actions)]
+
+
+def min_separation(problem: Any, actions: list[RawAction]) -> Fraction | None:
+    """The smallest gap between two happenings of interfering actions (None: no such pair)."""
+    cons = constraints(problem, actions, Fraction(0))
+    starts = [Fraction(a[0]) for a in actions]
+    gaps = [starts[j] - starts[i] - c for i, j, c in cons]
+    return min(gaps) if gaps else None
+
+
+def _decimal(x: Fraction) -> str:
+    """A start time as the engines write them: exact for the hundredths ε makes."""
+    return str(x.numerator) if x.denominator == 1 else f"{float(x):.6f}".rstrip("0").rstrip(".")

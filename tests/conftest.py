@@ -52,3 +52,17 @@ def assert_error_line(result: CliResult, *needles: str) -> None:
     assert result.err.rstrip().splitlines()[-1] == errors[0]
     for n in needles:
         assert n in errors[0], (n, errors[0])
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """``@pytest.mark.slow`` splits the long suites from ``make test``: they run only under
+    ``make reliability`` (PLANTORV_RELIABILITY=1), or when the marker's ``also_with`` variable is set."""
+    import os
+
+    if os.environ.get("PLANTORV_RELIABILITY") == "1":
+        return
+    skip = pytest.mark.skip(reason="slow: only in `make reliability` (PLANTORV_RELIABILITY=1)")
+    for item in items:
+        mark = item.get_closest_marker("slow")
+        if mark is not None and not os.environ.get(mark.kwargs.get("also_with", "")):
+            item.add_marker(skip)

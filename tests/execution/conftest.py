@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import pytest
-from execfixtures import sort_world
 
 from plantorv.sim.world import World
+from tests.execution.execfixtures import sort_world
 
 
 @pytest.fixture

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-from execfixtures import block, move_to_tray, scene_from_world, symbolic, tray
 
 from plantorv.errors import SafetyError
 from plantorv.execution import kinematics
@@ -22,6 +21,7 @@ from plantorv.model.transform import Transform
 from plantorv.planning.plan import Plan
 from plantorv.sim.objects import PALETTE, SimObject
 from plantorv.sim.world import World
+from tests.execution.execfixtures import block, move_to_tray, scene_from_world, symbolic, tray
 
 
 def _run_to(robot: SimRobot, pose: TcpPose) -> None:

@@ -6,11 +6,11 @@ import json
 from pathlib import Path
 
 import pytest
-from execfixtures import scene_from_world, sort_plan, sort_world
 
 from plantorv.io.scenefile import save_scene
 from plantorv.sim.world import World
 from tests.conftest import assert_one_line_error
+from tests.execution.execfixtures import scene_from_world, sort_plan, sort_world
 
 
 @pytest.fixture
@@ -122,7 +122,7 @@ def test_execute_dry_run_for_sim_prints_poses_and_moves_nothing(cli, files) -> N
 
 
 def test_dry_run_flags_targets_the_robot_would_refuse(cli, files, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
-    from execfixtures import block, tray
+    from tests.execution.execfixtures import block, tray
 
     w = World(name="far")
     for o in (tray("t_red", "red", 0.30, 0.18), tray("t_blue", "blue", 0.30, -0.18), block("b_red", "red", 0.48, 0.0), block("b_blue", "blue", 0.3, 0.0)):

@@ -6,7 +6,6 @@ import xml.etree.ElementTree as ET
 
 import py_trees
 import pytest
-from execfixtures import FakeArm, move_to_tray, scene_from_world, sort_plan, sort_world
 
 from plantorv.errors import BackendUnavailableError, ExecutionError
 from plantorv.execution.compiler import action_budget_s, compile_plan, execution_order
@@ -14,6 +13,7 @@ from plantorv.execution.export import bt_xml, dot_text, render_image, text_tree
 from plantorv.execution.runner import execute_plan
 from plantorv.knowledge.state import Arm, Atom
 from plantorv.planning.plan import Ordering, Plan, PlanAction
+from tests.execution.execfixtures import FakeArm, move_to_tray, scene_from_world, sort_plan, sort_world
 
 
 def _abstract(index: int, arm: str | None, start: float, pre: tuple[Atom, ...] = (), add: tuple[Atom, ...] = (),

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from execfixtures import scene_from_world, sort_plan, sort_world
 
 from plantorv.errors import RobotNotConnectedError
 from plantorv.execution import kinematics
@@ -12,6 +11,7 @@ from plantorv.execution.mock import MockRobot
 from plantorv.execution.primitives import ROBOTIQ_2F85_TCP_OFFSET_M
 from plantorv.execution.runner import execute_plan
 from plantorv.execution.sim_robot import SimRobot
+from tests.execution.execfixtures import scene_from_world, sort_plan, sort_world
 
 
 def _tool() -> np.ndarray:

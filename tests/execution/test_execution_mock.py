@@ -7,7 +7,6 @@ import socket
 import time
 
 import pytest
-from execfixtures import scene_from_world, sort_plan, sort_world
 
 from plantorv.errors import ConfigError, RobotError
 from plantorv.execution.gripper import RobotiqGripper
@@ -15,6 +14,7 @@ from plantorv.execution.mock import FakeController, FakeGripperServer, MockFault
 from plantorv.execution.runner import execute_plan
 from plantorv.execution.ur3 import UR3Robot
 from plantorv.planning.plan import Plan
+from tests.execution.execfixtures import scene_from_world, sort_plan, sort_world
 
 MOTION = {"moveL", "moveJ", "speedL", "servoL"}
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import pytest
-from execfixtures import block, full_tray_world, move_to_tray, scene_from_world, symbolic, tray
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -21,6 +20,14 @@ from plantorv.planning.plan import MotionStep, Plan, PlanAction
 from plantorv.sim.objects import PALETTE, SimObject
 from plantorv.sim.scenes import load_world
 from plantorv.sim.world import World
+from tests.execution.execfixtures import (
+    block,
+    full_tray_world,
+    move_to_tray,
+    scene_from_world,
+    symbolic,
+    tray,
+)
 
 
 def _move(index: int, obj: str, target: str, kind: str, start: float = 0.0) -> PlanAction:

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-from execfixtures import FakeArm, block, scene_from_world, sort_plan, sort_world, tray, yaw_close
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -20,6 +19,15 @@ from plantorv.model.scene import SceneObject
 from plantorv.planning.plan import MotionStep
 from plantorv.sim.rig import default_rig
 from plantorv.sim.world import World
+from tests.execution.execfixtures import (
+    FakeArm,
+    block,
+    scene_from_world,
+    sort_plan,
+    sort_world,
+    tray,
+    yaw_close,
+)
 
 RIG = default_rig(scale=0.5)
 

@@ -3,11 +3,10 @@ next photo sees it; nothing held, nothing moves."""
 
 from __future__ import annotations
 
-from execfixtures import full_tray_world, scene_from_world, symbolic
-
 from plantorv.execution.runner import execute_plan
 from plantorv.execution.sim_robot import SimRobot
 from plantorv.planning.plan import MotionStep, Plan, PlanAction
+from tests.execution.execfixtures import full_tray_world, scene_from_world, symbolic
 
 
 def _pick_then_place(obj: str, tray: str) -> tuple[PlanAction, PlanAction]:

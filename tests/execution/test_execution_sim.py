@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from execfixtures import move_to_tray, scene_from_world, sort_plan, sort_world
 
 from plantorv.errors import SafetyError
 from plantorv.execution import kinematics
@@ -14,6 +13,7 @@ from plantorv.execution.sim_robot import SimRobot
 from plantorv.knowledge.state import Atom
 from plantorv.planning.plan import MotionStep, Plan, PlanAction
 from plantorv.sim.scenes import load_world
+from tests.execution.execfixtures import move_to_tray, scene_from_world, sort_plan, sort_world
 
 
 def test_forward_and_inverse_kinematics_agree() -> None:
@@ -115,12 +115,11 @@ def test_joint_space_motion_advances_with_the_simulated_clock() -> None:
 
 
 def test_two_arms_run_in_parallel_with_a_cross_arm_wait() -> None:
-    from execfixtures import block, symbolic, tray
-
     from plantorv.execution.arms import sim_robots
     from plantorv.knowledge.state import Arm
     from plantorv.planning.plan import Ordering
     from plantorv.sim.world import World
+    from tests.execution.execfixtures import block, symbolic, tray
 
     w = World(name="two-arms")
     for o in (block("b_red", "red", 0.20, 0.10), tray("t_red", "red", 0.25, -0.15),

@@ -39,7 +39,6 @@ def test_facts_json_and_const(cli: Any) -> None:
 
 
 def test_facts_on_a_sim_demo(cli: Any) -> None:
-    pytest.importorskip("plantorv.sim.scenes")
     r = cli("facts", "sim:demo:tower")
     assert r.code == 0, r.err
     assert "at_region(red_block,between_blue_tray_red_tray)." in r.out

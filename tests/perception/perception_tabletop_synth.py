@@ -15,11 +15,11 @@ from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
-from perception_core_synth import box_hits, look_at, world_rays
 
 from plantorv.model.camera import CameraIntrinsics
 from plantorv.model.frame import RGBDFrame
 from plantorv.model.rig import RGBDRig
+from tests.perception.perception_core_synth import box_hits, look_at, world_rays
 
 Texture = Callable[[np.ndarray], np.ndarray]  # (N, 3) local hit points → (N, 3) albedo
 

@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from perception_core_synth import demo_objects, frame_of, small_rig
 
 from plantorv.io.images import write_depth, write_rgb
 from tests.conftest import assert_one_line_error
+from tests.perception.perception_core_synth import demo_objects, frame_of, small_rig
 
 
 def _rig_yaml(path: Path) -> Path:

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from perception_core_synth import demo_objects, frame_of, small_rig
 
 from plantorv.perception.pipeline import perceive
 from plantorv.perception.simcheck import render_demo, score
+from tests.perception.perception_core_synth import demo_objects, frame_of, small_rig
 
 
 def _owner(inst: np.ndarray, mask: np.ndarray) -> tuple[int, float]:

@@ -4,10 +4,9 @@ Blocks of the same colours beside them, and a block 0.67 as tall as long, stay b
 
 from __future__ import annotations
 
-from perception_simworld import perceive_world, tags_by_object
-
 from plantorv.sim.objects import PALETTE, SimObject
 from plantorv.sim.world import World
+from tests.perception.perception_simworld import perceive_world, tags_by_object
 
 
 def _obj(oid: str, kind: str, color: str, size: tuple[float, float, float], x: float, y: float, yaw: float = 0.4) -> SimObject:

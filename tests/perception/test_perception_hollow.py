@@ -13,12 +13,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from perception_simworld import perceive_world, tags_by_object
 
 from plantorv.perception.hollow import HollowConfig, is_hollow, measure_hollow
 from plantorv.perception.simcheck import Score
 from plantorv.sim.objects import PALETTE, SimObject
 from plantorv.sim.world import World
+from tests.perception.perception_simworld import perceive_world, tags_by_object
 
 DATA = Path(__file__).parent / "data"
 

@@ -11,10 +11,10 @@ import math
 from pathlib import Path
 
 import pytest
-from perception_simworld import perceive_world
 
 from plantorv.perception.simcheck import Score
 from plantorv.sim.world import World
+from tests.perception.perception_simworld import perceive_world
 
 DATA = Path(__file__).parent / "data"
 

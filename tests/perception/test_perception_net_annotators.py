@@ -11,7 +11,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-from netfixtures import (
+
+from plantorv import registry
+from plantorv.errors import BackendUnavailableError, EndpointError
+from plantorv.perception.base import UNKNOWN_TAG, Segment
+from plantorv.perception.vlm.annotators import AnthropicAnnotator, OpenAIAnnotator
+from plantorv.perception.vlm.parsing import extract_json, match_label
+from tests.perception.netfixtures import (
     FakeServer,
     Reply,
     Request,
@@ -25,12 +31,6 @@ from netfixtures import (
     request_text,
     sequence,
 )
-
-from plantorv import registry
-from plantorv.errors import BackendUnavailableError, EndpointError
-from plantorv.perception.base import UNKNOWN_TAG, Segment
-from plantorv.perception.vlm.annotators import AnthropicAnnotator, OpenAIAnnotator
-from plantorv.perception.vlm.parsing import extract_json, match_label
 
 KEY = "sk-plantorv-TEST-abcdef0123"
 LABELS = ("Red block", "Green block", "Blue block")

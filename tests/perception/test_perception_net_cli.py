@@ -5,9 +5,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from netfixtures import FakeServer, env, openai_reply
-
 from tests.conftest import assert_one_line_error
+from tests.perception.netfixtures import FakeServer, env, openai_reply
 
 
 def test_backends_lists_each_with_its_reason(cli) -> None:  # type: ignore[no-untyped-def]

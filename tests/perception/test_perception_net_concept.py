@@ -9,7 +9,12 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-from netfixtures import (
+
+from plantorv.errors import BackendUnavailableError, EndpointError, PerceptionError
+from plantorv.model.mask import RLEMask
+from plantorv.perception.base import Segment
+from plantorv.perception.segmenters.concept_http import ConceptHttpSegmenter, merge_same_concept
+from tests.perception.netfixtures import (
     FakeServer,
     Reply,
     Request,
@@ -21,11 +26,6 @@ from netfixtures import (
     options,
     request_text,
 )
-
-from plantorv.errors import BackendUnavailableError, EndpointError, PerceptionError
-from plantorv.model.mask import RLEMask
-from plantorv.perception.base import Segment
-from plantorv.perception.segmenters.concept_http import ConceptHttpSegmenter, merge_same_concept
 
 KEY = "sk-concept-KEY-42"
 

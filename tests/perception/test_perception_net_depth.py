@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import onnx
 import pytest
-from netfixtures import build_depth_model, env, make_ctx
 
 from plantorv.errors import BackendUnavailableError, ConfigError, PerceptionError
 from plantorv.perception.depth_onnx import OnnxMonoDepth, find_model, round_to_patch
+from tests.perception.netfixtures import build_depth_model, env, make_ctx
 
 
 def frame(h: int = 48, w: int = 64) -> object:

@@ -7,10 +7,10 @@ import random
 import time
 
 import pytest
-from netfixtures import FakeServer, Reply, free_port, sequence
 
 from plantorv.errors import EndpointError
 from plantorv.net.http import HttpJsonClient, RetryPolicy, parse_retry_after, redact
+from tests.perception.netfixtures import FakeServer, Reply, free_port, sequence
 
 FAST = RetryPolicy(max_retries=3, backoff_base_s=0.001, backoff_max_s=0.004, retry_after_cap_s=0.5)
 

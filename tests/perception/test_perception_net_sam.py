@@ -7,11 +7,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-from netfixtures import blocks_image, build_sam_decoder, build_sam_encoder, env, make_ctx
 
 from plantorv.errors import BackendUnavailableError, ConfigError
 from plantorv.perception.segmenters import sam_amg
 from plantorv.perception.segmenters.sam_onnx import SamOnnxSegmenter, find_models
+from tests.perception.netfixtures import blocks_image, build_sam_decoder, build_sam_encoder, env, make_ctx
 
 AMG = {"points_per_side": "8", "points_per_batch": "5", "min_mask_region_area": "20"}
 

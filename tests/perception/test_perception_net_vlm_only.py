@@ -9,7 +9,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-from netfixtures import (
+
+from plantorv.errors import PerceptionError
+from plantorv.model.transform import Transform
+from plantorv.perception.base import UNKNOWN_TAG
+from plantorv.perception.vlm.parsing import parse_detections
+from plantorv.perception.vlm.vlm_only import VlmOnlyAnnotator
+from tests.perception.netfixtures import (
     FakeServer,
     Reply,
     Request,
@@ -20,12 +26,6 @@ from netfixtures import (
     options,
     request_text,
 )
-
-from plantorv.errors import PerceptionError
-from plantorv.model.transform import Transform
-from plantorv.perception.base import UNKNOWN_TAG
-from plantorv.perception.vlm.parsing import parse_detections
-from plantorv.perception.vlm.vlm_only import VlmOnlyAnnotator
 
 KEY = "sk-vlm-only-KEY-999"
 LABELS = ("Red block", "Blue tray")

@@ -7,11 +7,11 @@ import json
 from pathlib import Path
 
 import pytest
-from netfixtures import FakeServer, Reply, env, openai_reply
-from perception_core_synth import demo_objects, frame_of, small_rig
 
 from plantorv.io.images import write_depth, write_rgb
 from tests.conftest import assert_one_line_error
+from tests.perception.netfixtures import FakeServer, Reply, env, openai_reply
+from tests.perception.perception_core_synth import demo_objects, frame_of, small_rig
 from tests.perception.test_perception_core_cli import _rig_yaml
 
 

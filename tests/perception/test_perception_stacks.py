@@ -7,10 +7,10 @@ Before this step the white-on-white and green-on-green stacks of random scenes 1
 from __future__ import annotations
 
 import pytest
-from perception_simworld import perceive_world, tags_by_object
 
 from plantorv.sim.objects import PALETTE, SimObject
 from plantorv.sim.world import World
+from tests.perception.perception_simworld import perceive_world, tags_by_object
 
 
 def _block(oid: str, color: str, side: float, height: float) -> SimObject:

@@ -11,7 +11,6 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-from perception_tabletop_synth import Box, printed, render, rig_vga, table
 
 from plantorv.errors import PerceptionError
 from plantorv.evaluation.instances import label_masks, score_instances
@@ -19,6 +18,7 @@ from plantorv.perception.pipeline import perceive
 from plantorv.perception.registration import deproject_image
 from plantorv.perception.table import fit_table
 from tests.conftest import CliResult, assert_one_line_error
+from tests.perception.perception_tabletop_synth import Box, printed, render, rig_vga, table
 
 RED, BLUE, YELLOW, WHITE = (0.8, 0.1, 0.1), (0.1, 0.3, 0.8), (0.9, 0.8, 0.1), (0.9, 0.9, 0.9)
 

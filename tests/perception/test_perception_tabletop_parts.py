@@ -7,8 +7,6 @@ import math
 
 import numpy as np
 import pytest
-from perception_simworld import perceive_world
-from perception_tabletop_synth import Box, render, rig_vga, table
 
 from plantorv.geometry.ur3 import joint_frames
 from plantorv.model.mask import RLEMask
@@ -21,6 +19,8 @@ from plantorv.perception.segmenters.geometric_reconcile import PieceStats, recon
 from plantorv.perception.support import off_table_share, unsupported
 from plantorv.sim.objects import PALETTE, SimObject
 from plantorv.sim.world import World
+from tests.perception.perception_simworld import perceive_world
+from tests.perception.perception_tabletop_synth import Box, render, rig_vga, table
 
 HOME = (math.pi, -1.7, 1.7, -1.5708, -1.5708, 0.0)
 

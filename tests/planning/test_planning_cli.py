@@ -75,7 +75,6 @@ def test_planning_cli_plan_writes_validated_plan_and_views(cli, scene_file: Path
 
 
 def test_planning_cli_instruction_uses_the_goal_parser(cli, scene_file: Path, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
-    pytest.importorskip("plantorv.knowledge.goals")
     out = tmp_path / "plan.json"
     r = cli("plan", scene_file, "put the red block in the red tray", "-o", out)
     assert r.code == 0, r.err
@@ -116,8 +115,6 @@ def test_planning_cli_missing_scene_file(cli, tmp_path: Path) -> None:  # type: 
 )
 def test_planning_cli_paper_demos_through_knowledge_and_sim(cli, tmp_path: Path, source: str, instruction: str,  # type: ignore[no-untyped-def]
                                                             domain: str, expect: str) -> None:
-    pytest.importorskip("plantorv.knowledge.goals")
-    pytest.importorskip("plantorv.knowledge.simscene")
     from tests.planning.scenes import final_state
 
     out = tmp_path / "plan.json"

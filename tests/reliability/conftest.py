@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from typing import Any
 
-from reliability_common import FIGURES
+from tests.reliability.reliability_common import FIGURES
 
 
 def pytest_runtest_logreport(report: Any) -> None:

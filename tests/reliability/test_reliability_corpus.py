@@ -13,9 +13,14 @@ import sys
 from pathlib import Path
 
 import pytest
-from reliability_common import FIGURES, SLOW, SLOW_REASON, judge_bad_input, run_cli, summary_line
 
 from tests.corpus.make_corpus import Case, build
+from tests.reliability.reliability_common import (
+    FIGURES,
+    judge_bad_input,
+    run_cli,
+    summary_line,
+)
 
 # Bugs found by the corpus in layers this suite does not own; strict, so a fix shows up as XPASS.
 # Bugs found by this suite are fixed in their layer; list any new one here as a strict xfail.
@@ -83,7 +88,7 @@ def test_bad_input_fails_cleanly(corpus: list[Case], cid: str) -> None:
     assert not problems, f"{cid}: {problems}; stderr: {summary_line(o)}"
 
 
-@pytest.mark.skipif(not SLOW, reason=SLOW_REASON)
+@pytest.mark.slow
 @pytest.mark.parametrize("cid", [_param(c) for c in CASE_IDS])
 def test_bad_input_fails_cleanly_in_a_fresh_process(corpus: list[Case], cid: str, tmp_path: Path) -> None:
     case = next(c for c in corpus if c.id == cid)

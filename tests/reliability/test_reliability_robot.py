@@ -13,12 +13,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-from reliability_common import FIGURES, run_cli
 
 from plantorv.errors import RobotError
 from plantorv.execution.mock import FAULTS, MockRobot
 from plantorv.execution.runner import TICK_PERIOD_S, execute_plan
 from tests.execution.execfixtures import scene_from_world, sort_plan, sort_world
+from tests.reliability.reliability_common import FIGURES, run_cli
 
 MOTION = ("moveL", "moveJ", "speedL", "servoL", "speedJ", "servoJ")
 

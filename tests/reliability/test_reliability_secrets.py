@@ -16,8 +16,9 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from reliability_common import FIGURES, SLOW, SLOW_REASON, run_cli
-from reliability_net import Act, ScriptedServer, chat
+
+from tests.reliability.reliability_common import FIGURES, run_cli
+from tests.reliability.reliability_net import Act, ScriptedServer, chat
 
 SECRET = "sk-test-SECRET123"
 KEY_ENV = "OPENAI_API_KEY"
@@ -110,7 +111,7 @@ def test_the_key_is_used_but_never_written(name: str, secret_env: Path, small_da
     assert not where, f"{name}: the key leaked into {where}"
 
 
-@pytest.mark.skipif(not SLOW, reason=SLOW_REASON)
+@pytest.mark.slow
 @pytest.mark.parametrize("name", [_mark(n) for n in SCRIPTS])
 def test_the_key_never_appears_in_a_fresh_process(name: str, tmp_path: Path, small_dataset: Path) -> None:
     """As above in a subprocess at -vv, where PLANTORV_DEBUG prints full tracebacks of errors."""

@@ -12,14 +12,14 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from reliability_common import FIGURES
-from reliability_net import Act, ScriptedServer, chat, refused_url
 
 from plantorv.errors import PlantorvError
 from plantorv.perception.base import BackendOptions
 from plantorv.perception.vlm.client import VlmClient, VlmConfig
 from plantorv.perception.vlm.parsing import match_label, parse_annotation
 from tests.execution.execfixtures import sort_world, symbolic
+from tests.reliability.reliability_common import FIGURES
+from tests.reliability.reliability_net import Act, ScriptedServer, chat, refused_url
 
 LABELS = ["Red block", "Blue block", "Red tray", "Blue tray"]
 GOOD = json.dumps({"tag": "Red block", "description": "a small red cube"})
@@ -183,7 +183,7 @@ def test_llm_goal_parser_survives(name: str) -> None:
 
 @pytest.fixture(scope="module")
 def small_dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from reliability_common import run_cli
+    from tests.reliability.reliability_common import run_cli
 
     root = tmp_path_factory.mktemp("service-ds")
     assert run_cli(["sim", "render", "-o", root / "ds", "--scale", "0.25", "--no-noise"]).code == 0
@@ -200,7 +200,7 @@ CLI_CASES: dict[str, tuple[Callable[[int, Any], Act], str]] = {
 @pytest.mark.parametrize("name", list(CLI_CASES))
 def test_perceive_with_a_faulty_vlm_falls_back_or_fails_in_one_line(name: str, small_dataset: Path,
                                                                      tmp_path: Path) -> None:
-    from reliability_common import run_cli
+    from tests.reliability.reliability_common import run_cli
 
     script, expected = CLI_CASES[name]
     out = tmp_path / "scene.json"

@@ -18,8 +18,9 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from reliability_common import FIGURES, SLOW, SLOW_REASON, run_cli
-from soak_tasks import KINDS, Task, varied_tasks
+
+from tests.reliability.reliability_common import FIGURES, run_cli
+from tests.reliability.soak_tasks import KINDS, Task, varied_tasks
 
 INSTRUCTION = "put blocks in matching trays"
 
@@ -48,9 +49,8 @@ def soak_run(root: Path, seed: int, inject: int, instruction: str = INSTRUCTION)
 
 def truly_done(r: dict[str, Any], task: Any) -> bool | None:
     """Whether the task holds in the simulator's own world after the run (None: no world was written)."""
-    from soak_tasks import holds_in
-
     from plantorv.sim.world import World
+    from tests.reliability.soak_tasks import holds_in
 
     return holds_in(World.load(Path(r["world"])), task) if r["world"] else None
 
@@ -134,16 +134,15 @@ def test_one_solve_run_with_a_grasp_failure_ends_cleanly(tmp_path: Path) -> None
 
 
 def test_every_soak_task_asks_what_its_world_does_not_hold_yet() -> None:
-    from soak_tasks import holds_in
-
     from plantorv.sim.scenes import random_world
+    from tests.reliability.soak_tasks import holds_in
 
     tasks = varied_tasks(24, first_seed=40000)
     assert {t.kind for _, t in tasks} == set(KINDS)
     assert not any(holds_in(random_world(seed, 1), t) for seed, t in tasks if t.kind != "tower")
 
 
-@pytest.mark.skipif(not SLOW and not os.environ.get("PLANTORV_SOAK_RUNS"), reason=SLOW_REASON)
+@pytest.mark.slow(also_with="PLANTORV_SOAK_RUNS")
 def test_soak_many_solve_runs(tmp_path: Path) -> None:
     runs = int(os.environ.get("PLANTORV_SOAK_RUNS", "200"))
     results = soak(tmp_path, runs)

@@ -21,7 +21,6 @@ import cv2
 import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from reliability_common import FIGURES, SLOW
 
 from plantorv.errors import PlantorvError
 from plantorv.execution.mock import MockRobot
@@ -31,6 +30,7 @@ from plantorv.execution.safety import SafetyLimits
 from plantorv.execution.sim_robot import SimRobot
 from plantorv.execution.ur3 import UR3Robot
 from plantorv.model.transform import Transform
+from tests.reliability.reliability_common import FIGURES, SLOW
 
 N_TARGETS = 10_000 if SLOW else 300
 N_RIGS = 150 if SLOW else 8
@@ -164,7 +164,7 @@ def test_random_rigs_and_objects_never_drive_the_arm_outside() -> None:
 
     stats = {"rigs": 0, "sent": 0, "unsafe": 0, "failed": 0, "crashes": 0}
     with backend_spy() as seen:
-        @settings(max_examples=N_RIGS, deadline=None, database=None, suppress_health_check=list(HealthCheck))
+        @settings(max_examples=N_RIGS, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
         @given(bx=uniform(-0.1, 0.6), by=uniform(-0.45, 0.45), tilt=uniform(-0.3, 0.3),
                shift=st.tuples(uniform(-0.2, 0.2), uniform(-0.2, 0.2), uniform(-0.2, 0.2)))
         def check(bx: float, by: float, tilt: float, shift: tuple[float, float, float]) -> None:
@@ -206,6 +206,9 @@ def test_random_rigs_and_objects_never_drive_the_arm_outside() -> None:
             assert not bad, f"unsafe poses reached the sim: {bad[:3]}"
 
         check()
+    # The early returns above (no world, not in view) must not leave the test without cases.
+    assert stats["rigs"] >= max(2, N_RIGS // 4), stats
+    assert stats["sent"] > 0 and stats["crashes"] == 0, stats
     FIGURES.add("workspace/rigs", cases=stats["rigs"], passed=stats["rigs"] - stats["crashes"],
                 unsafe=stats["unsafe"], crashes=stats["crashes"], sent=stats["sent"], failed_runs=stats["failed"])
 

@@ -13,7 +13,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Literal
 
-from plantorv.execution.primitives import MotionConfig, Primitive
+from plantorv.execution.motion import MotionConfig
+from plantorv.execution.primitives import Primitive
 from plantorv.execution.robot import Robot
 from plantorv.execution.targets import Belief
 

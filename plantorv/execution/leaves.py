@@ -13,6 +13,7 @@ from py_trees.common import Access, Status
 from plantorv.errors import PlantorvError
 from plantorv.execution import primitives
 from plantorv.execution.context import ActionRecord, ExecContext
+from plantorv.execution.motion import for_arm
 from plantorv.execution.poses import Waypoint
 from plantorv.execution.primitives import Primitive
 from plantorv.execution.robot import Robot
@@ -183,7 +184,7 @@ class RunMotion(py_trees.behaviour.Behaviour):
             if self.ctx.belief is None:
                 raise _Failure("no scene: execution needs the scene to compute targets")
             start = robot.tcp_pose() if self._primitive is None else self._primitive.end_pose
-            cfg = primitives.for_arm(self.ctx.motion, robot.limits, robot.T_world_base)  # this arm's shoulder
+            cfg = for_arm(self.ctx.motion, robot.limits, robot.T_world_base)  # this arm's shoulder
             if self._primitive is None:
                 # Check the whole action first (grasp yaw, a free place spot), so it fails before the arm moves.
                 primitives.preview(self.ctx.belief.copy(), self._steps, start, cfg)

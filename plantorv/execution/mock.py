@@ -21,8 +21,9 @@ from plantorv.errors import ConfigError
 from plantorv.execution import kinematics
 from plantorv.execution.gripper import width_to_pos
 from plantorv.execution.kinematics import UR3_HOME_Q
+from plantorv.execution.motion import ROBOTIQ_2F85_TCP_OFFSET_M, MotionConfig
 from plantorv.execution.poses import rotvec_to_matrix
-from plantorv.execution.primitives import ROBOTIQ_2F85_TCP_OFFSET_M, MotionConfig, home_pose
+from plantorv.execution.primitives import home_pose
 from plantorv.execution.safety import SafetyLimits
 from plantorv.execution.ur3 import UR3Robot
 

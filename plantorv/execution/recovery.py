@@ -13,6 +13,7 @@ import time
 
 from plantorv.errors import ExecutionError, PlantorvError
 from plantorv.execution import primitives
+from plantorv.execution.motion import MotionConfig, for_arm
 from plantorv.execution.robot import Robot
 from plantorv.execution.targets import Belief
 from plantorv.logs import get_logger
@@ -23,7 +24,7 @@ log = get_logger("execution")
 BUDGET_S = 60.0  # robot-clock seconds a set-down may take (a place takes 10-20 s at the default speed)
 
 
-def set_down(robot: Robot, belief: Belief, symbol: str, cfg: primitives.MotionConfig, speed_m_s: float,
+def set_down(robot: Robot, belief: Belief, symbol: str, cfg: MotionConfig, speed_m_s: float,
              accel_m_s2: float, period_s: float) -> str | None:
     """Put ``symbol``, held by ``robot``'s closed gripper, down on a free table spot; a one-line note of
     what was done, or None when nothing is held. Raises :class:`ExecutionError` when it cannot be done."""
@@ -32,7 +33,7 @@ def set_down(robot: Robot, belief: Belief, symbol: str, cfg: primitives.MotionCo
         raise ExecutionError(f"{symbol!r} is still in the gripper, which reports a fault ({state.fault}); take it out by hand")
     if not state.object_detected:
         return None
-    arm_cfg = primitives.for_arm(cfg, robot.limits, robot.T_world_base)
+    arm_cfg = for_arm(cfg, robot.limits, robot.T_world_base)
     prim = primitives.build(belief, MotionStep(kind="place", object=symbol, target_kind="table"), robot.tcp_pose(), arm_cfg)
     deadline = robot.clock() + BUDGET_S
     for wp in prim.waypoints:
@@ -57,7 +58,7 @@ def set_down(robot: Robot, belief: Belief, symbol: str, cfg: primitives.MotionCo
     return note
 
 
-def set_down_all(held: dict[str, str], robots: dict[str, Robot], belief: Belief | None, cfg: primitives.MotionConfig,
+def set_down_all(held: dict[str, str], robots: dict[str, Robot], belief: Belief | None, cfg: MotionConfig,
                  speed_m_s: float, accel_m_s2: float, period_s: float) -> list[str]:
     """:func:`set_down` for every arm that holds an object; notes, including why one could not be."""
     notes: list[str] = []

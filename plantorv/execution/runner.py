@@ -17,7 +17,8 @@ from plantorv.errors import ExecutionError
 from plantorv.execution import primitives
 from plantorv.execution.compiler import CompiledTree, compile_plan, default_arm, execution_order
 from plantorv.execution.context import ActionRecord, ExecContext, new_namespace
-from plantorv.execution.primitives import MotionConfig, Primitive
+from plantorv.execution.motion import MotionConfig
+from plantorv.execution.primitives import Primitive
 from plantorv.execution.recovery import set_down_all
 from plantorv.execution.robot import Robot
 from plantorv.execution.safety import SafetyLimits

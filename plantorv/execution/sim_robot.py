@@ -18,8 +18,8 @@ import numpy as np
 
 from plantorv.errors import RobotError, SafetyError, SimError
 from plantorv.execution import kinematics
+from plantorv.execution.motion import ROBOTIQ_2F85_TCP_OFFSET_M
 from plantorv.execution.poses import TcpPose, matrix_to_rotvec, rotvec_to_matrix
-from plantorv.execution.primitives import ROBOTIQ_2F85_TCP_OFFSET_M
 from plantorv.execution.robot import (
     FINGER_PAD_HEIGHT_M,
     FINGER_PAD_WIDTH_M,

@@ -25,7 +25,7 @@ from plantorv.geometry.grasping import grasp_depth as geometry_grasp_depth
 from plantorv.sim.objects import Footprint
 
 if TYPE_CHECKING:
-    from plantorv.execution.primitives import MotionConfig
+    from plantorv.execution.motion import MotionConfig
 
 Point = tuple[float, float]
 

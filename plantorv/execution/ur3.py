@@ -23,8 +23,8 @@ from typing import Any, TypeVar
 
 from plantorv.errors import RobotError
 from plantorv.execution.gripper import ROBOTIQ_PORT, RobotiqGripper
+from plantorv.execution.motion import ROBOTIQ_2F85_TCP_OFFSET_M
 from plantorv.execution.poses import TcpPose
-from plantorv.execution.primitives import ROBOTIQ_2F85_TCP_OFFSET_M
 from plantorv.execution.robot import GripperState, Robot
 from plantorv.execution.safety import SafetyLimits
 from plantorv.logs import get_logger

@@ -10,8 +10,8 @@ import pytest
 from plantorv.errors import SafetyError
 from plantorv.execution import kinematics
 from plantorv.execution.mock import MockRobot
+from plantorv.execution.motion import MotionConfig, for_arm
 from plantorv.execution.poses import TcpPose, matrix_to_rotvec
-from plantorv.execution.primitives import MotionConfig, for_arm
 from plantorv.execution.robot import Robot
 from plantorv.execution.runner import dry_run, execute_plan
 from plantorv.execution.safety import SafetyLimits

@@ -8,7 +8,7 @@ import pytest
 from plantorv.errors import RobotNotConnectedError
 from plantorv.execution import kinematics
 from plantorv.execution.mock import MockRobot
-from plantorv.execution.primitives import ROBOTIQ_2F85_TCP_OFFSET_M
+from plantorv.execution.motion import ROBOTIQ_2F85_TCP_OFFSET_M
 from plantorv.execution.runner import execute_plan
 from plantorv.execution.sim_robot import SimRobot
 from tests.execution.execfixtures import scene_from_world, sort_plan, sort_world

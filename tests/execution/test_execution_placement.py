@@ -9,8 +9,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from plantorv.errors import ExecutionError
+from plantorv.execution.motion import MotionConfig
 from plantorv.execution.poses import TcpPose
-from plantorv.execution.primitives import MotionConfig, build
+from plantorv.execution.primitives import build
 from plantorv.execution.runner import dry_run, execute_plan
 from plantorv.execution.sim_robot import SimRobot
 from plantorv.execution.targets import Belief, object_pose

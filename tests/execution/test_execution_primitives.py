@@ -10,8 +10,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from plantorv.errors import ExecutionError, SafetyError
+from plantorv.execution.motion import MotionConfig
 from plantorv.execution.poses import TcpPose, matrix_to_rotvec, rotvec_to_matrix
-from plantorv.execution.primitives import MotionConfig, build
+from plantorv.execution.primitives import build
 from plantorv.execution.safety import SafetyLimits
 from plantorv.execution.targets import Belief, grasp_point, wrap_yaw
 from plantorv.knowledge.state import Region, SymbolicState

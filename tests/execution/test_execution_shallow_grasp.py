@@ -47,8 +47,8 @@ def test_a_free_block_keeps_the_usual_depth() -> None:
 
 def test_the_pick_and_the_place_use_the_shallow_depth(monkeypatch: pytest.MonkeyPatch) -> None:
     from plantorv.execution import primitives
+    from plantorv.execution.motion import MotionConfig
     from plantorv.execution.poses import TcpPose
-    from plantorv.execution.primitives import MotionConfig
     from plantorv.execution.targets import Belief
     from plantorv.knowledge.state import SymbolicState
     from plantorv.planning.plan import MotionStep

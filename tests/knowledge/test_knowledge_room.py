@@ -15,7 +15,7 @@ import pytest
 
 from plantorv.errors import ExecutionError
 from plantorv.execution import placement
-from plantorv.execution.primitives import MotionConfig
+from plantorv.execution.motion import MotionConfig
 from plantorv.execution.targets import Belief, ObjectPose
 from plantorv.geometry import placing
 from plantorv.io.scenefile import load_scene

@@ -143,7 +143,7 @@ def test_the_keep_out_covers_the_arm_and_its_base_and_nothing_else() -> None:
 
 def test_the_arm_reaching_into_the_scene_is_no_object() -> None:
     from plantorv.execution.kinematics import inverse
-    from plantorv.execution.primitives import ROBOTIQ_2F85_TCP_OFFSET_M
+    from plantorv.execution.motion import ROBOTIQ_2F85_TCP_OFFSET_M
 
     # A grey "gripper" stands where the tool of an arm at joints q is (tool down, 8 cm over the table).
     target = np.eye(4)

@@ -221,7 +221,8 @@ def test_random_worlds_leave_the_home_pose_free() -> None:
     import numpy as np
 
     from plantorv.execution import kinematics
-    from plantorv.execution.primitives import MotionConfig, tool_transform
+    from plantorv.execution.motion import MotionConfig
+    from plantorv.execution.primitives import tool_transform
     from plantorv.sim.scenes import HOME_TOOL_XY, HOME_TOOL_Z
 
     tcp = kinematics.forward(np.array(kinematics.UR3_HOME_Q), tool_transform(MotionConfig()))[:3, 3]

@@ -20,7 +20,7 @@ from scipy import ndimage
 from plantorv.logs import get_logger
 
 if TYPE_CHECKING:
-    from plantorv.perception.segmenters.geometric import GeometricConfig
+    from plantorv.perception.segmenters.geometric_config import GeometricConfig
 
 log = get_logger("perception")
 

@@ -28,7 +28,7 @@ from scipy import ndimage
 from plantorv.perception.segmenters.geometric_chroma import chroma_distance
 
 if TYPE_CHECKING:
-    from plantorv.perception.segmenters.geometric import GeometricConfig
+    from plantorv.perception.segmenters.geometric_config import GeometricConfig
 
 
 def big_components(core: np.ndarray, fragment: int) -> np.ndarray:

@@ -19,7 +19,7 @@ from plantorv.logs import get_logger
 from plantorv.perception.segmenters.geometric_chroma import chroma_distance as _chroma_distance
 
 if TYPE_CHECKING:
-    from plantorv.perception.segmenters.geometric import GeometricConfig
+    from plantorv.perception.segmenters.geometric_config import GeometricConfig
 
 log = get_logger("perception")
 

@@ -8,7 +8,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from plantorv.errors import ConfigError, InputError, SimError, UnknownBackendError
+from plantorv.errors import InputError, SimError, UnknownBackendError
 from plantorv.execution.robot import Robot
 from plantorv.execution.safety import SafetyLimits
 from plantorv.io.jsonfile import read_json
@@ -77,24 +77,17 @@ def load_plan_scene(source: Path | str) -> Scene:
 
 
 def make_robot(spec: str, *, world: Any = None, limits: SafetyLimits | None = None) -> Robot:
-    """A robot from a ``--robot`` spec; constructing does not connect."""
+    """A robot from a ``--robot`` spec (``KIND`` or ``KIND:REST`` or ``KIND://REST``), through the backend
+    registry: the kind names the ``robot`` backend, whose ``from_spec`` reads the rest. Constructing does
+    not connect."""
+    from plantorv import registry
+
     kind, _, rest = spec.partition("://") if "://" in spec else spec.partition(":")
-    if kind == "sim":
-        from plantorv.execution.sim_robot import SimRobot
-
-        return SimRobot(world, limits)
-    if kind == "mock":
-        from plantorv.execution.mock import MockRobot
-
-        return MockRobot(rest or None, limits)
-    if kind == "ur3":
-        from plantorv.execution.ur3 import UR3Robot
-
-        host = rest.strip("/")
-        if not host:
-            raise ConfigError("give the robot's address: --robot ur3://192.168.1.10", field="--robot")
-        return UR3Robot(host, limits)
-    raise UnknownBackendError(f"unknown robot {spec!r}; use sim, mock[:FAULT] or ur3://HOST")
+    if kind not in registry.names("robot"):
+        raise UnknownBackendError(f"unknown robot {spec!r}; use sim, mock[:FAULT] or ur3://HOST "
+                                  f"(robot backends: {', '.join(registry.names('robot'))})")
+    robot: Robot = registry.load("robot", kind).from_spec(rest, world=world, limits=limits)
+    return robot
 
 
 def world_for_scene(scene: Scene, world_file: Path | None = None) -> Any:

@@ -329,6 +329,11 @@ class MockRobot(UR3Robot):
         self._listener: _SilentListener | None = None
 
     @classmethod
+    def from_spec(cls, rest: str, *, world: Any = None, limits: SafetyLimits | None = None) -> MockRobot:
+        """``--robot mock[:FAULT]``: the fault script after the colon."""
+        return cls(rest or None, limits)
+
+    @classmethod
     def check_available(cls) -> str | None:
         return None
 

@@ -84,6 +84,11 @@ class SimRobot(Robot):
         self._fault: str | None = None
 
     @classmethod
+    def from_spec(cls, rest: str, *, world: World | None = None, limits: SafetyLimits | None = None) -> SimRobot:
+        """``--robot sim``: acts on ``world`` (the scene's own simulator world)."""
+        return cls(world, limits)
+
+    @classmethod
     def check_available(cls) -> str | None:
         return None
 

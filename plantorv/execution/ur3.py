@@ -21,7 +21,7 @@ from collections.abc import Callable
 from types import ModuleType
 from typing import Any, TypeVar
 
-from plantorv.errors import RobotError
+from plantorv.errors import ConfigError, RobotError
 from plantorv.execution.gripper import ROBOTIQ_PORT, RobotiqGripper
 from plantorv.execution.motion import ROBOTIQ_2F85_TCP_OFFSET_M
 from plantorv.execution.poses import TcpPose
@@ -133,6 +133,14 @@ class UR3Robot(Robot):
         self.gripper: RobotiqGripper | None = None
         self._progress_before = -1
         self._move_sent = 0.0
+
+    @classmethod
+    def from_spec(cls, rest: str, *, world: Any = None, limits: SafetyLimits | None = None) -> UR3Robot:
+        """``--robot ur3://HOST``: the robot's address; nothing connects yet."""
+        host = rest.strip("/")
+        if not host:
+            raise ConfigError("give the robot's address: --robot ur3://192.168.1.10", field="--robot")
+        return cls(host, limits)
 
     @classmethod
     def check_available(cls) -> str | None:

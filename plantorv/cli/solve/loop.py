@@ -16,8 +16,8 @@ from typing import Any
 from plantorv.cli.access import knowledge_of
 from plantorv.cli.solve.runfolder import RunFolder
 from plantorv.cli.solve.sources import Capture, FrameSource
-from plantorv.cli.solve.verify import verify_by_class
 from plantorv.errors import ExecutionError, GoalError, PerceptionError, PlantorvError
+from plantorv.knowledge.verification import verify_by_class
 from plantorv.logs import get_logger
 from plantorv.model.scene import Scene
 

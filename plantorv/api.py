@@ -39,8 +39,9 @@ def demo_world(name: str = "trays") -> World:
     """A built-in simulator scene (``trays``, ``sort-trays``, ``tower``, ``colors``) or any ``sim:`` source
     (``sim:random:SEED:N``, ``sim:file:PATH``)."""
     from plantorv.sim.scenes import load_world
+    from plantorv.sim.source import as_sim_source
 
-    return load_world(name if name.startswith("sim:") else f"sim:demo:{name}")
+    return load_world(as_sim_source(name))
 
 
 def render_frame(world: World, *, scale: float = 1.0, seed: int = 0, rig: RGBDRig | None = None) -> RGBDFrame:

@@ -13,6 +13,7 @@ from typing import Any
 import typer
 
 from plantorv.errors import InputError
+from plantorv.sim.source import demo_source
 
 
 def register(app: typer.Typer) -> None:
@@ -85,7 +86,7 @@ def _demo_frame(name: str) -> tuple[Any, list[str], str]:
     rig = default_rig()
     result = render(world, rig)
     frame = RGBDFrame(rig=rig, rgb=result.rgb, depth=result.depth, name=f"demo-{name}")
-    return frame, world.labels, f"sim:demo:{name}"
+    return frame, world.labels, demo_source(name)
 
 
 def perceive(

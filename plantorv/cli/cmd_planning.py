@@ -8,6 +8,8 @@ from typing import Any
 
 import typer
 
+from plantorv.sim.source import is_sim_source
+
 _ATOM = re.compile(r"\s*([a-z_]+)\(\s*([a-z0-9_]+(?:\s*,\s*[a-z0-9_]+)*)\s*\)\s*")
 
 
@@ -35,7 +37,7 @@ def _goal_atoms(text: str) -> tuple[Any, ...]:
 
 
 def _load_scene(source: str) -> Any:
-    if source.startswith("sim:"):  # a ground-truth scene from the simulator (imported only then)
+    if is_sim_source(source):  # a ground-truth scene from the simulator (imported only then)
         from plantorv.knowledge.simscene import load_scene_or_sim
 
         return load_scene_or_sim(source)

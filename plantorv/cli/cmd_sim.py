@@ -7,6 +7,8 @@ from typing import TYPE_CHECKING
 
 import typer
 
+from plantorv.sim.source import demo_source, file_source, random_source
+
 if TYPE_CHECKING:
     from plantorv.sim.world import World
 
@@ -26,14 +28,14 @@ def _pick_worlds(scenes: int | None, seed: int, demo: str | None, world_file: Pa
     if sum(x is not None for x in (scenes, demo, world_file)) > 1:
         raise InputError("give only one of --scenes N (random scenes), --demo NAME or --world FILE", field="--demo")
     if world_file is not None:
-        source = f"sim:file:{world_file.resolve()}"
+        source = file_source(world_file.resolve())
         return [(load_world(source), source)]
     if scenes is not None:
         if scenes < 1:
             raise InputError(f"must be at least 1, got {scenes}", field="--scenes")
-        return [(random_world(seed, k), f"sim:random:{seed}:{k}") for k in range(1, scenes + 1)]
+        return [(random_world(seed, k), random_source(seed, k)) for k in range(1, scenes + 1)]
     name = demo or DEFAULT_DEMO
-    return [(demo_world(name), f"sim:demo:{name}")]
+    return [(demo_world(name), demo_source(name))]
 
 
 def render(
@@ -86,11 +88,11 @@ def show(
     if sum(given) > 1:
         raise InputError("give one of --demo, --seed or --world", field="--demo")
     if world_file is not None:
-        source = f"sim:file:{world_file}"
+        source = file_source(world_file)
     elif seed is not None:
-        source = f"sim:random:{seed}:{index}"
+        source = random_source(seed, index)
     else:
-        source = f"sim:demo:{demo or DEFAULT_DEMO}"
+        source = demo_source(demo or DEFAULT_DEMO)
     typer.echo(describe(load_world(source), source))
 
 

@@ -11,6 +11,8 @@ from typing import Any
 
 import typer
 
+from plantorv.sim.source import demo_source
+
 # The paper's three robot demonstrations (Sec. "Robot Demonstration"), as task texts, plus the default scene.
 DEMO_TASKS: dict[str, str] = {
     "sort-trays": "place the measuring tape and the orange box inside the red tray, and the black charger and "
@@ -249,7 +251,7 @@ def demo(
             typer.echo(f"== {label}: {DEMO_TASKS[n]}")
             try:
                 res = _run(DEMO_TASKS[n], opts, SimSource.from_spec(n, scale=scale),
-                           out / (n + ("-slip" if slip else "")), {**cfg.redacted(), "source": f"sim:demo:{n}"},
+                           out / (n + ("-slip" if slip else "")), {**cfg.redacted(), "source": demo_source(n)},
                            None, time.perf_counter())
                 results.append((label, res.outcome, f"{res.attempts} attempt(s), {res.replans} replan(s)"))
             except PlantorvError as exc:

@@ -14,6 +14,7 @@ from plantorv.execution.safety import SafetyLimits
 from plantorv.io.jsonfile import read_json
 from plantorv.model.scene import Scene
 from plantorv.planning.plan import PLAN_SCHEMA_VERSION, Plan
+from plantorv.sim.source import is_sim_source
 
 
 def load_plan(path: str | Path) -> Plan:
@@ -57,7 +58,7 @@ def scene_path_for(plan: Plan, plan_path: Path, scene: Path | None) -> Path | st
     the plan file when it does not exist as given, or a ``sim:...`` source)."""
     if scene is not None:
         return scene
-    if plan.scene_file and plan.scene_file.startswith("sim:"):
+    if plan.scene_file and is_sim_source(plan.scene_file):
         return plan.scene_file
     if plan.scene_file:
         candidate = Path(plan.scene_file)
@@ -67,7 +68,7 @@ def scene_path_for(plan: Plan, plan_path: Path, scene: Path | None) -> Path | st
 
 def load_plan_scene(source: Path | str) -> Scene:
     """Read the scene file, or build the ground-truth scene of a ``sim:...`` source."""
-    if isinstance(source, str) and source.startswith("sim:"):
+    if isinstance(source, str) and is_sim_source(source):
         from plantorv.knowledge.simscene import load_scene_or_sim
 
         return load_scene_or_sim(source)
@@ -98,7 +99,7 @@ def world_for_scene(scene: Scene, world_file: Path | None = None) -> Any:
     if world_file is not None:
         return World.load(world_file)
     source = scene.provenance.source
-    if not source.startswith("sim:"):
+    if not is_sim_source(source):
         raise SimError(
             f"the scene's source {source or '(none)'!r} is not a simulator scene; --robot sim needs a scene from "
             "`plantorv sim` (source sim:demo:<name> or sim:file:<path>) or --world FILE"

@@ -11,6 +11,7 @@ import numpy as np
 
 from plantorv.model.rig import RGBDRig
 from plantorv.model.scene import ImageSize, ObjectAttributes, Provenance, Scene, SceneObject
+from plantorv.sim.source import is_sim_source
 from plantorv.sim.world import World
 
 
@@ -59,7 +60,7 @@ def scene_from_world(world: World, source: str = "", rig: RGBDRig | None = None)
 
 def load_scene_or_sim(arg: str) -> Scene:
     """A scene file path, or a ``sim:...`` source string (``sim:demo:tower``) turned into a GT scene."""
-    if arg.startswith("sim:"):
+    if is_sim_source(arg):
         from plantorv.sim.scenes import load_world
 
         return scene_from_world(load_world(arg), arg)

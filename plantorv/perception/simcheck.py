@@ -13,6 +13,7 @@ import numpy as np
 
 from plantorv.model.frame import RGBDFrame
 from plantorv.model.scene import Scene
+from plantorv.sim.source import demo_source
 
 
 @dataclass(frozen=True, slots=True)
@@ -87,7 +88,7 @@ def render_demo(name: str, scale: float = 1.0, seed: int = 0) -> tuple[RGBDFrame
     rig = default_rig(scale)
     settings = RenderSettings(seed=seed, aruco=False)
     result = render(world, rig, settings)
-    source = f"sim:demo:{name}"
+    source = demo_source(name)
     truth = ground_truth(world, rig, result, settings, frame=1, source=source)
     frame = RGBDFrame(rig=rig, rgb=result.rgb, depth=result.depth, name=f"demo-{name}")
     return frame, truth, world.labels, source

@@ -28,6 +28,7 @@ from plantorv.sim.groundtruth import FrameTruth, ground_truth
 from plantorv.sim.markers import BASE_MARKER_ID, DICTIONARY, WORLD_MARKER_ID
 from plantorv.sim.render import RenderSettings, render
 from plantorv.sim.rig import rig_to_yaml
+from plantorv.sim.source import file_source
 from plantorv.sim.world import World
 
 ARUCO_FILE = "aruco.yaml"
@@ -138,4 +139,4 @@ def frame_source(root: str | Path, index: int) -> str | None:
         src = json.loads(gt.read_text(encoding="utf-8")).get("source")
     except (OSError, ValueError, AttributeError):
         return None
-    return str(src) if src else f"sim:file:{gt.resolve()}"
+    return str(src) if src else file_source(gt.resolve())

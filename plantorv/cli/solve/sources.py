@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Protocol
 
 from plantorv.errors import InputError
 from plantorv.model.frame import RGBDFrame
+from plantorv.sim.source import file_source
 
 if TYPE_CHECKING:
     from plantorv.cli.solve.runfolder import RunFolder
@@ -72,8 +73,9 @@ class SimSource:
     def from_spec(cls, spec: str, scale: float = 1.0, seed: int = 0) -> SimSource:
         from plantorv.sim.rig import default_rig
         from plantorv.sim.scenes import load_world
+        from plantorv.sim.source import as_sim_source
 
-        source = spec if spec.startswith("sim:") else f"sim:demo:{spec}"
+        source = as_sim_source(spec)
         world = load_world(source)
         return cls(sim_world=world, rig=default_rig(scale=scale), seed=seed, labels=list(world.labels) or None)
 
@@ -89,7 +91,7 @@ class SimSource:
         saved = run.path(world_file)
         self.sim_world.save(saved)
         self.shots += 1
-        source = f"sim:file:{saved.resolve()}"
+        source = file_source(saved.resolve())
         if self.shots == 1 and self.initial is not None:
             from plantorv.io.framefile import load_frame
 

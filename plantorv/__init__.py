@@ -10,7 +10,7 @@ Layers, left to right (no layer imports one to its right; the CLI wires them):
 Shared by all: :mod:`plantorv.model` (frozen value types), :mod:`plantorv.io` (files),
 :mod:`plantorv.errors`, :mod:`plantorv.registry`. :mod:`plantorv.sim` is the embedded synthetic world.
 
-A script needs only this package: ``plantorv.perceive``, ``knowledge``, ``parse_goal``, ``plan``,
+A script needs only this package: ``plantorv.perceive``, ``facts``, ``parse_goal``, ``plan``,
 ``compile_tree``, ``make_robot``, ``execute`` and ``solve`` (:mod:`plantorv.api`, loaded on first use so
 ``import plantorv`` stays light).
 """
@@ -22,7 +22,7 @@ from typing import Any
 __version__ = "0.1.0"
 
 __all__ = [
-    "PlantorvError", "compile_tree", "demo_world", "execute", "knowledge", "load_frame", "make_robot",
+    "PlantorvError", "compile_tree", "demo_world", "execute", "facts", "load_frame", "make_robot",
     "parse_goal", "perceive", "plan", "render_frame", "solve",
 ]
 

@@ -7,7 +7,7 @@
     world = pv.demo_world("trays")                    # or a frame of your own: pv.load_frame(rgb, depth, rig)
     frame = pv.render_frame(world)
     scene = pv.perceive(frame, labels=world.labels)
-    kb = pv.knowledge(scene)
+    kb = pv.facts(scene)
     goal = pv.parse_goal("put blocks in matching trays", kb.state)
     plan = pv.plan(kb.state, goal)
     report = pv.execute(plan, scene, pv.make_robot("sim", world=world))
@@ -69,7 +69,7 @@ def perceive(frame: RGBDFrame, **options: Any) -> Scene:
     return _perceive(frame, **options)
 
 
-def knowledge(scene: Scene) -> KnowledgeBase:
+def facts(scene: Scene) -> KnowledgeBase:
     """Scene → clingo facts, derived relations and the symbolic state, with grasp access (hemmed/frees)
     as the solve loop sees it."""
     from plantorv.cli.access import knowledge_of

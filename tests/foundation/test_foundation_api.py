@@ -24,7 +24,7 @@ def test_the_pipeline_through_the_public_names() -> None:
     world = pv.demo_world("colors")
     frame = pv.render_frame(world, scale=0.5)
     scene = pv.perceive(frame, labels=world.labels)
-    kb = pv.knowledge(scene)
+    kb = pv.facts(scene)
     goal = pv.parse_goal("put the blue blocks in the blue tray", kb.state)
     plan = pv.plan(kb.state, goal, timeout_s=30)
     assert plan.actions and plan.validated
@@ -45,3 +45,10 @@ def test_errors_are_plantorv_errors() -> None:
         pv.solve("put blocks in matching trays", robot="foo")
     with pytest.raises(AttributeError):
         _ = pv.no_such_thing  # type: ignore[attr-defined]
+
+
+def test_no_public_name_is_shadowed_by_a_subpackage() -> None:
+    import pkgutil
+
+    subpackages = {m.name for m in pkgutil.iter_modules(pv.__path__)}
+    assert not set(pv.__all__) & subpackages, set(pv.__all__) & subpackages

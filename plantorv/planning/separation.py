@@ -75,7 +75,8 @@ def separate(problem: Any, actions: list[RawAction], eps: Fraction = EPSILON_S,
     ``from_zero``: starts as early as the constraints allow; else no action starts before it did."""
     if not actions:
         return []
-    cons = constraints(problem, actions, eps)
+    # In the plan's own order most constraints settle in one Bellman-Ford pass.
+    cons = sorted(constraints(problem, actions, eps), key=lambda c: (Fraction(actions[c[0]][0]), c[0]))
     lower = [Fraction(0)] * len(actions) if from_zero else [Fraction(a[0]) for a in actions]
     s = earliest_starts(len(actions), cons, lower)
     if s is None:

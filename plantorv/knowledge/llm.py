@@ -26,6 +26,7 @@ from plantorv.errors import BackendUnavailableError, ConfigError, EndpointError,
 from plantorv.knowledge.checks import ARITY, check_goal, errors
 from plantorv.knowledge.state import Atom, Derivation, Goal, SymbolicState
 from plantorv.logs import get_logger
+from plantorv.net.providers import PROVIDER_CLASSES, Provider
 
 if TYPE_CHECKING:
     from plantorv.net.http import HttpJsonClient
@@ -36,7 +37,6 @@ ENV_ENDPOINT = "PLANTORV_LLM_ENDPOINT"
 ENV_MODEL = "PLANTORV_LLM_MODEL"
 ENV_KEY = "PLANTORV_LLM_API_KEY"
 DEFAULT_ENDPOINT = "https://api.openai.com/v1"
-ANTHROPIC_VERSION = "2023-06-01"
 
 Predicate = Literal["in", "on", "on_table", "clear", "at_region"]
 
@@ -132,6 +132,7 @@ class LLMGoalParser:
         self.options = _options(options)
         self._sleep = sleep  # injectable so tests can see the waits without waiting
         self._client: HttpJsonClient | None = None
+        self._wire: Provider | None = None  # the endpoint's protocol, chosen at setup()
 
     @classmethod
     def check_available(cls) -> str | None:
@@ -179,13 +180,11 @@ class LLMGoalParser:
             raise ConfigError(f"llm goal parser: endpoint {self.endpoint!r} is not an http(s) URL; "
                               f"pass --endpoint http://host:port/v1 or set {ENV_ENDPOINT}")
         key = self._key()
-        if self.provider == "anthropic":
-            headers = {"anthropic-version": ANTHROPIC_VERSION, **({"x-api-key": key} if key else {})}
-        else:
-            headers = {"Authorization": f"Bearer {key}"} if key else {}
+        self._wire = PROVIDER_CLASSES[self.provider](self._model(), {})
+        headers, params = self._wire.auth(key)
         o = self.options
         client = HttpJsonClient(
-            base_url=self.endpoint, what="llm endpoint", headers=headers, timeout_s=o.timeout_s,
+            base_url=self.endpoint, what="llm endpoint", headers=headers, params=params, timeout_s=o.timeout_s,
             retry=RetryPolicy(max_retries=o.max_retries, backoff_base_s=o.backoff_s,
                               backoff_max_s=o.backoff_max_s, retry_after_cap_s=o.retry_after_cap_s),
             secrets=(key,) if key else (), sleep=self._sleep,
@@ -254,34 +253,15 @@ class LLMGoalParser:
 
     # ------------------------------------------------------------------ HTTP
     def _ask(self, model: str, messages: list[dict[str, Any]], schema: dict[str, Any]) -> str:
-        if self.provider == "anthropic":
-            path = "messages" if self.endpoint.endswith("/v1") else "v1/messages"
-            body: dict[str, Any] = {
-                "model": model, "max_tokens": 1024, "system": SYSTEM, "messages": messages,
-                "tools": [{"name": "set_goal", "description": "Set the goal atoms.", "input_schema": schema}],
-                "tool_choice": {"type": "tool", "name": "set_goal"},
-            }
-        else:
-            path = "chat/completions"
-            body = {
-                "model": model, "temperature": 0,
-                "messages": [{"role": "system", "content": SYSTEM}, *messages],
-                "response_format": {"type": "json_schema",
-                                    "json_schema": {"name": "plantorv_goal", "strict": True, "schema": schema}},
-            }
-        if self._client is None:
+        if self._client is None or self._wire is None:
             raise BackendUnavailableError("llm goal parser: request before setup(); call setup() first")
+        path = self._wire.path(self.endpoint)
+        body = self._wire.chat_body(SYSTEM, messages, schema, "set_goal")
         try:
             data = self._client.post_json(path, body)
         except EndpointError as exc:  # already one line, redacted, naming the URL and what to do
             raise BackendUnavailableError(str(exc)) from exc
-        try:
-            if self.provider == "anthropic":
-                for block in data["content"]:
-                    if block.get("type") == "tool_use":
-                        return json.dumps(block["input"])
-                return "".join(b.get("text", "") for b in data["content"] if b.get("type") == "text")
-            return str(data["choices"][0]["message"]["content"] or "")
-        except (KeyError, IndexError, TypeError, AttributeError) as exc:
-            raise LLMAnswerError(f"llm endpoint {self._client.url(path)}: unexpected response layout "
-                                 f"({type(exc).__name__}: {exc})") from exc
+        text = self._wire.structured_text(data)
+        if text is None:
+            raise LLMAnswerError(f"llm endpoint {self._client.url(path)}: unexpected response layout (no answer text)")
+        return text

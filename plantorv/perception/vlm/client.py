@@ -25,9 +25,9 @@ from typing import Any, TypeVar
 from plantorv.errors import BackendUnavailableError, ConfigError
 from plantorv.logs import get_logger
 from plantorv.net.http import HttpJsonClient, RetryPolicy, redact
+from plantorv.net.providers import PROVIDER_CLASSES, PROVIDERS, EncodedImage, Provider
 from plantorv.perception.base import BackendOptions
 from plantorv.perception.vlm.cache import AnswerCache, cache_key, default_cache_dir
-from plantorv.perception.vlm.providers import PROVIDER_CLASSES, PROVIDERS, EncodedImage, Provider
 
 log = get_logger("perception")
 

@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 
 from plantorv.errors import PerceptionError
-from plantorv.perception.vlm.providers import EncodedImage
+from plantorv.net.providers import EncodedImage
 
 SCENE_SHORT_SIDE = 768  # the VLM back-ends rescale to about this anyway (reference §8.2)
 CROP_PAD_FRAC = 0.15

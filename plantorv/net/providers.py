@@ -1,7 +1,9 @@
-"""The two wire protocols a VLM is reached by: OpenAI chat completions and Anthropic messages.
+"""The two wire protocols a VLM or LLM is reached by: OpenAI chat completions and Anthropic messages.
 
-A provider only knows how to turn (prompt, images) into one request and one response back into text;
-transport, retries and caching live in :mod:`.http` and :mod:`.client`.
+A provider only knows how to turn a request into a body and a response back into text: (prompt, images)
+for perception's VLM calls, (system, messages, JSON schema) for knowledge's structured goal answers.
+Transport and retries live in :mod:`plantorv.net.http`; caching in perception's VLM client. Perception and
+knowledge both speak through this one module.
 
 ``openai``: ``POST {endpoint}/chat/completions`` (default endpoint ``https://api.openai.com/v1``, key in
 ``$OPENAI_API_KEY`` as ``Authorization: Bearer``). One user message whose content is the text part
@@ -22,6 +24,7 @@ Optional request knobs from ``BackendOptions.extra``: ``max_tokens`` (openai sen
 from __future__ import annotations
 
 import base64
+import json
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -79,6 +82,15 @@ class Provider:
         """The model's text, or None when the response has none (empty choices, refusal)."""
         raise NotImplementedError
 
+    def chat_body(self, system: str, messages: list[dict[str, Any]], schema: dict[str, Any],
+                  schema_name: str) -> dict[str, Any]:
+        """A text conversation whose answer must follow ``schema`` (structured output)."""
+        raise NotImplementedError
+
+    def structured_text(self, response: Any) -> str | None:
+        """The structured answer as JSON text (None: the response has none)."""
+        return self.answer_text(response)
+
     def cache_knobs(self) -> dict[str, str]:
         """Request options that change the answer, hence belong to the cache key."""
         return {k: v for k, v in sorted(self.extra.items()) if k in ("max_tokens", "temperature", "seed")}
@@ -117,6 +129,14 @@ class OpenAIProvider(Provider):
         if "seed" in self.extra:
             body["seed"] = int(self.extra["seed"])
         return body
+
+    def chat_body(self, system: str, messages: list[dict[str, Any]], schema: dict[str, Any],
+                  schema_name: str) -> dict[str, Any]:
+        return {
+            "model": self.model, "temperature": 0,
+            "messages": [{"role": "system", "content": system}, *messages],
+            "response_format": {"type": "json_schema", "json_schema": {"name": schema_name, "strict": True, "schema": schema}},
+        }
 
     def answer_text(self, response: Any) -> str | None:
         if not isinstance(response, dict):
@@ -163,6 +183,23 @@ class AnthropicProvider(Provider):
         if "temperature" in self.extra:
             body["temperature"] = float(self.extra["temperature"])
         return body
+
+    def chat_body(self, system: str, messages: list[dict[str, Any]], schema: dict[str, Any],
+                  schema_name: str) -> dict[str, Any]:
+        # Anthropic's structured output: one forced tool whose input is the answer.
+        return {
+            "model": self.model, "max_tokens": int(self.extra.get("max_tokens", "1024")), "system": system,
+            "messages": messages,
+            "tools": [{"name": schema_name, "description": "Give the answer.", "input_schema": schema}],
+            "tool_choice": {"type": "tool", "name": schema_name},
+        }
+
+    def structured_text(self, response: Any) -> str | None:
+        if isinstance(response, dict) and isinstance(response.get("content"), list):
+            for block in response["content"]:
+                if isinstance(block, dict) and block.get("type") == "tool_use":
+                    return json.dumps(block.get("input"))
+        return self.answer_text(response)
 
     def answer_text(self, response: Any) -> str | None:
         if not isinstance(response, dict):

@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from tests.conftest import assert_one_line_error
+from tests.netserver import FakeServer, openai_chat
 
 
 def _copy(src: Path, dst: Path) -> Path:
@@ -110,57 +111,17 @@ def test_evaluation_cli_missing_dataset_and_rig(cli, tmp_path):
     assert_one_line_error(cli("evaluate", tmp_path / "ds", "--out", tmp_path / "res"), "rig.yaml", "--rig")
 
 
-class _FakeOpenAI:
-    """A chat-completions server on 127.0.0.1 answering every request with the same detections."""
-
-    def __init__(self, answer: dict) -> None:
-        import threading
-        from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
-
-        body = json.dumps({"choices": [{"message": {"role": "assistant", "content": json.dumps(answer)}}]}).encode()
-        self.paths: list[str] = []
-        outer = self
-
-        class Handler(BaseHTTPRequestHandler):
-            def log_message(self, *args: object) -> None:
-                pass
-
-            def do_POST(self) -> None:  # noqa: N802 - http.server API
-                self.rfile.read(int(self.headers.get("content-length") or 0))
-                outer.paths.append(self.path)
-                self.send_response(200)
-                self.send_header("content-type", "application/json")
-                self.send_header("content-length", str(len(body)))
-                self.end_headers()
-                self.wfile.write(body)
-
-        self.server = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
-        self.thread = threading.Thread(target=self.server.serve_forever, daemon=True)
-
-    @property
-    def url(self) -> str:
-        return f"http://127.0.0.1:{self.server.server_address[1]}/v1"
-
-    def __enter__(self) -> _FakeOpenAI:
-        self.thread.start()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.server.shutdown()
-        self.server.server_close()
-
-
 def test_evaluation_cli_vlm_only_baseline_fills_table_one(cli, tiny_dataset, tmp_path, monkeypatch):
     monkeypatch.setenv("PLANTORV_CACHE_DIR", str(tmp_path / "vlm-cache"))
     gt = json.loads((tiny_dataset / "ground_truth" / "gt_dataset_1.json").read_text())
     seen = [o for o in gt["objects"] if o["visible_px"] > 0 and not o["held"]]
     answer = {"objects": [{"tag": o["name"], "description": "", "bbox": o["bbox"], "depth_mm": o["top_depth_mm"] + 50.0}
                           for o in seen]}
-    with _FakeOpenAI(answer) as srv:
+    with FakeServer(lambda _req: openai_chat(json.dumps(answer))) as srv:
         r = cli("evaluate", tiny_dataset, "--out", tmp_path / "res", "--frames", "1", "--reference", "ground-truth",
-                "--baseline", "vlm-only", "--endpoint", srv.url, "--model", "fake-vlm", "--api-key-env", "none")
+                "--baseline", "vlm-only", "--endpoint", f"{srv.url}/v1", "--model", "fake-vlm", "--api-key-env", "none")
     assert r.code == 0, r.err
-    assert srv.paths == ["/v1/chat/completions"]  # one call for the frame
+    assert [q.path for q in srv.requests] == ["/v1/chat/completions"]  # one call for the frame
     assert "**Table I: VLM-only baseline**" in r.out
     row = next(ln for ln in r.out.splitlines() if ln.startswith("| fake-vlm |"))
     cells = [c.strip() for c in row.strip("|").split("|")]

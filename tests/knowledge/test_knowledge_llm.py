@@ -3,10 +3,8 @@
 from __future__ import annotations
 
 import json
-import threading
 from collections.abc import Iterator
 from dataclasses import dataclass, field
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from typing import Any
 
 import pytest
@@ -17,6 +15,7 @@ from plantorv.knowledge.facts import build_state
 from plantorv.knowledge.goals import parse_instruction
 from plantorv.knowledge.llm import LLMGoalParser
 from tests.knowledge.knowledge_catalogue import SCENES
+from tests.netserver import FakeServer, Reply, Request
 
 STATE = build_state(load_scene(SCENES / "paper_tower.json"))
 TEXT = "the yellow one goes to the blue tray with the red one on it"
@@ -39,29 +38,13 @@ class Script:
 def server() -> Iterator[tuple[str, Script]]:
     script = Script([(200, {})])
 
-    class Handler(BaseHTTPRequestHandler):
-        def do_POST(self) -> None:  # noqa: N802
-            n = int(self.headers.get("Content-Length", "0"))
-            script.requests.append((self.path, dict(self.headers), json.loads(self.rfile.read(n))))
-            status, body = script.next()
-            data = (body if isinstance(body, str) else json.dumps(body)).encode()
-            self.send_response(status)
-            self.send_header("Content-Type", "application/json")
-            self.send_header("Content-Length", str(len(data)))
-            self.end_headers()
-            self.wfile.write(data)
+    def reply(req: Request) -> Reply:
+        script.requests.append((req.path, req.raw_headers, req.body))
+        status, body = script.next()
+        return Reply(status, body)
 
-        def log_message(self, *args: Any) -> None:
-            pass
-
-    httpd = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
-    t = threading.Thread(target=httpd.serve_forever, kwargs={"poll_interval": 0.02}, daemon=True)
-    t.start()
-    try:
-        yield f"http://127.0.0.1:{httpd.server_address[1]}", script
-    finally:
-        httpd.shutdown()
-        httpd.server_close()
+    with FakeServer(reply) as srv:
+        yield srv.url, script
 
 
 def openai(answer: Any) -> tuple[int, Any]:

@@ -1,6 +1,6 @@
 """Test doubles for the network/model perception backends: real HTTP servers on 127.0.0.1, tiny ONNX models.
 
-``FakeServer`` is a ``ThreadingHTTPServer`` on port 0 in a daemon thread. A *script* (callable) turns
+``FakeServer`` (the one test server, from tests/netserver.py) is a ``ThreadingHTTPServer`` on port 0. A *script* turns
 each recorded request into a :class:`Reply`; every request is kept in ``server.requests``.
 The ONNX builders make models with ``onnx.helper`` that follow the public SAM / Depth Anything I/O
 layouts with deterministic maths, so the whole pre/post-processing path runs for real.
@@ -8,16 +8,10 @@ layouts with deterministic maths, so the whole pre/post-processing path runs for
 
 from __future__ import annotations
 
-import json
-import threading
-import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 from typing import Any
-from urllib.parse import parse_qs, urlparse
 
 import numpy as np
 import onnx
@@ -28,114 +22,9 @@ from plantorv.model.frame import RGBDFrame
 from plantorv.model.rig import RGBDRig
 from plantorv.perception.base import BackendOptions, FrameContext
 
-# -- HTTP ---------------------------------------------------------------------------------------
-
-
-@dataclass
-class Request:
-    method: str
-    path: str
-    query: dict[str, list[str]]
-    headers: dict[str, str]
-    body: Any
-
-
-@dataclass
-class Reply:
-    status: int = 200
-    body: Any = None  # dict/list → JSON; str/bytes → raw
-    headers: dict[str, str] = field(default_factory=dict)
-    delay_s: float = 0.0
-
-
-Script = Callable[[Request], Reply]
-
-
-class FakeServer:
-    def __init__(self, script: Script) -> None:
-        self.script = script
-        self.requests: list[Request] = []
-        self._lock = threading.Lock()
-        outer = self
-
-        class Handler(BaseHTTPRequestHandler):
-            def log_message(self, *args: Any) -> None:  # keep test output clean
-                pass
-
-            def _handle(self) -> None:
-                n = int(self.headers.get("content-length") or 0)
-                raw = self.rfile.read(n) if n else b""
-                try:
-                    body = json.loads(raw) if raw else None
-                except ValueError:
-                    body = raw.decode("utf-8", "replace")
-                u = urlparse(self.path)
-                req = Request(self.command, u.path, parse_qs(u.query), {k.lower(): v for k, v in self.headers.items()}, body)
-                with outer._lock:
-                    outer.requests.append(req)
-                reply = outer.script(req)
-                if reply.delay_s:
-                    time.sleep(reply.delay_s)
-                data = reply.body
-                if isinstance(data, dict | list):
-                    payload = json.dumps(data).encode()
-                    ctype = "application/json"
-                elif isinstance(data, bytes):
-                    payload, ctype = data, "application/octet-stream"
-                else:
-                    payload, ctype = str(data or "").encode(), "text/plain"
-                try:
-                    self.send_response(reply.status)
-                    self.send_header("content-type", ctype)
-                    self.send_header("content-length", str(len(payload)))
-                    for k, v in reply.headers.items():
-                        self.send_header(k, v)
-                    self.end_headers()
-                    self.wfile.write(payload)
-                except (BrokenPipeError, ConnectionResetError):  # the client timed out and left
-                    pass
-
-            do_GET = _handle  # noqa: N815
-            do_POST = _handle  # noqa: N815
-
-        self.httpd = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
-        self.httpd.daemon_threads = True
-        # A short poll interval keeps shutdown() (and so every test) fast.
-        self.thread = threading.Thread(target=self.httpd.serve_forever, kwargs={"poll_interval": 0.01}, daemon=True)
-
-    @property
-    def url(self) -> str:
-        return f"http://127.0.0.1:{self.httpd.server_address[1]}"
-
-    def __enter__(self) -> FakeServer:
-        self.thread.start()
-        return self
-
-    def __exit__(self, *exc: Any) -> None:
-        self.httpd.shutdown()
-        self.httpd.server_close()
-
-    def posts(self, path_suffix: str = "") -> list[Request]:
-        return [r for r in self.requests if r.method == "POST" and r.path.endswith(path_suffix)]
-
-
-def sequence(*replies: Reply, then: Reply | None = None) -> Script:
-    """Replies in order, then ``then`` (or the last one) forever."""
-    queue = list(replies)
-    lock = threading.Lock()
-
-    def script(_: Request) -> Reply:
-        with lock:
-            if queue:
-                return queue.pop(0)
-        return then if then is not None else replies[-1]
-
-    return script
-
-
-def openai_reply(text: str) -> Reply:
-    return Reply(200, {"id": "x", "object": "chat.completion",
-                       "choices": [{"index": 0, "message": {"role": "assistant", "content": text}, "finish_reason": "stop"}]})
+# -- HTTP: the one test server lives in tests/netserver.py -----------------------------------------
+from tests.netserver import FakeServer, Reply, Request, Script, sequence  # noqa: F401 - re-exported
+from tests.netserver import openai_chat as openai_reply  # noqa: F401
 
 
 def anthropic_reply(text: str) -> Reply:

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from plantorv.backend import Backend
 from plantorv.errors import (
     AbsentObjectError,
     AmbiguousReferenceError,
@@ -424,11 +425,8 @@ def _collective(np: NounPhrase) -> bool:
     return np.pronoun is None and np.count is None and (np.plural or np.quant == "all")
 
 
-class GrammarParser:
-    """Goal parser backend ``grammar`` (registry kind ``goal-parser``, the default)."""
-
-    def __init__(self, options: object = None) -> None:
-        self.options = options  # the grammar has no options; accepted for a uniform backend signature
+class GrammarParser(Backend):
+    """Goal parser backend ``grammar`` (registry kind ``goal-parser``, the default; it has no options)."""
 
     def parse(self, instruction: str, state: SymbolicState) -> Goal:
         out = Grammar(state).parse(instruction)

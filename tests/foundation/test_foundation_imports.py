@@ -9,7 +9,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 PKG = ROOT / "plantorv"
-CORE = {"errors", "logs", "registry", "__init__", "__main__", "__version__"}
+CORE = {"errors", "logs", "registry", "backend", "__init__", "__main__", "__version__"}
 
 
 def _module(p: Path) -> str:

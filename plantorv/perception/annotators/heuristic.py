@@ -40,6 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from plantorv.backend import Backend
 from plantorv.perception.base import UNKNOWN_TAG, Annotation, BackendOptions, FrameContext, Segment
 from plantorv.perception.color import COLOR_SYNONYMS, COLOR_WORDS, mask_color, rgb_to_lab
 from plantorv.perception.geometry import Measure, measure, rect_contains
@@ -178,24 +179,14 @@ def score_label(label: str, props: Properties) -> float:
     return score
 
 
-class HeuristicAnnotator:
+class HeuristicAnnotator(Backend):
     """Embedded default annotator; offline and deterministic."""
 
     name = "heuristic"
 
     def __init__(self, options: BackendOptions | None = None, min_confidence: float = 0.3, **_: object) -> None:
-        self.options = options
+        super().__init__(options)
         self.min_confidence = min_confidence
-
-    @classmethod
-    def check_available(cls) -> str | None:
-        return None
-
-    def setup(self) -> None:
-        pass
-
-    def close(self) -> None:
-        pass
 
     def annotate(self, ctx: FrameContext, segments: list[Segment]) -> list[Annotation]:
         lab = rgb_to_lab(ctx.rgb) if segments else None

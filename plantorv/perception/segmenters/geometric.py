@@ -31,6 +31,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
+from plantorv.backend import Backend
 from plantorv.logs import get_logger
 from plantorv.model.scene import Plane
 from plantorv.perception.base import BackendOptions, FrameContext, Segment
@@ -56,7 +57,7 @@ from plantorv.perception.thin import thin_alone
 log = get_logger("perception")
 
 
-class GeometricSegmenter:
+class GeometricSegmenter(Backend):
     """Embedded default segmenter; no weights, no network."""
 
     name = "geometric"
@@ -66,18 +67,8 @@ class GeometricSegmenter:
 
     def __init__(self, options: BackendOptions | None = None, config: GeometricConfig | None = None,
                  **_: object) -> None:
-        self.options = options
+        super().__init__(options)
         self.config = config or GeometricConfig()
-
-    @classmethod
-    def check_available(cls) -> str | None:
-        return None
-
-    def setup(self) -> None:
-        pass
-
-    def close(self) -> None:
-        pass
 
     def segment(self, ctx: FrameContext) -> list[Segment]:
         cfg = self.config

@@ -85,12 +85,12 @@ def parse_goal(instruction: str, state: SymbolicState, **options: Any) -> Goal:
     return parse_instruction(instruction, state, **options)
 
 
-def plan(state: SymbolicState, goal: Goal, **options: Any) -> Plan:
-    """Goal → validated, ε-separated temporal plan (:func:`plantorv.planning.solve.plan_goal`; ``planner=``,
-    ``timeout_s=``, ``domain=``, ``arms=``)."""
-    from plantorv.planning.solve import plan_goal
+def plan(state: SymbolicState, goal: Goal, *, planner: str = "auto", timeout_s: float = 60.0, domain: str = "auto",
+         arms: int | None = None) -> Plan:
+    """Goal → validated, ε-separated temporal plan, by the registry's ``planner`` backend."""
+    from plantorv.planning.backends import make_planner
 
-    return plan_goal(state, goal, **options)
+    return make_planner(planner, timeout_s=timeout_s, domain=domain, arms=arms).plan(state, goal)
 
 
 def compile_tree(plan: Plan, **options: Any) -> CompiledTree:

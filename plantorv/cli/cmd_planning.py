@@ -105,14 +105,13 @@ def plan(
 ) -> None:
     from plantorv.errors import InputError, PlanningError
     from plantorv.io.atomic import write_text_atomic
-    from plantorv.planning.solve import plan_goal, portfolio
+    from plantorv.planning.backends import check_planner, make_planner
 
-    portfolio(planner)  # unknown or missing engine fails before any work
+    check_planner(planner)  # unknown or missing engine fails before any work
     if timeout <= 0:
         raise PlanningError(f"--timeout must be positive (got {timeout:g})")
     state, g = _state_and_goal(scene_file, instruction, goal)
-    result = plan_goal(state, g, planner=planner, timeout_s=timeout, domain=domain, arms=arms,
-                       scene_file=scene_file)
+    result = make_planner(planner, timeout_s=timeout, domain=domain, arms=arms).plan(state, g, scene_file=scene_file)
     target = out
     try:
         write_text_atomic(out, result.model_dump_json(indent=2))

@@ -1,6 +1,8 @@
 """Planner backends for the registry (kind ``planner``): the portfolio and each unified-planning engine.
 
-Constructing one imports nothing heavy; the engine is imported only when :meth:`plan` runs.
+Constructing one imports nothing heavy; the engine is imported only when :meth:`plan` runs. The solve loop,
+``plantorv plan`` and the API make their planner here (:func:`make_planner`), so a planner registered at
+run time is used like the shipped ones.
 """
 
 from __future__ import annotations
@@ -57,3 +59,22 @@ class TamerPlanner(EnginePlanner):
 
 class AriesPlanner(EnginePlanner):
     engine = "aries"
+
+
+def make_planner(name: str, *, timeout_s: float = 60.0, domain: str = "auto", arms: int | None = None) -> EnginePlanner:
+    """The ``planner`` backend ``name`` from the registry (the shipped engines, or one registered at run
+    time), constructed with the run's bounds; ``plan(state, goal, scene_file)`` solves."""
+    from plantorv import registry
+
+    planner: EnginePlanner = registry.load("planner", name)(timeout_s=timeout_s, domain=domain, arms=arms)
+    return planner
+
+
+def check_planner(name: str) -> None:
+    """Refuse an unknown planner, or one that cannot run here, naming why (imports the engine)."""
+    from plantorv import registry
+    from plantorv.errors import BackendUnavailableError
+
+    why = registry.availability(registry.get_spec("planner", name))
+    if why is not None:
+        raise BackendUnavailableError(f"planner {name!r} cannot run: {why}")

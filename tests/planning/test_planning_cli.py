@@ -85,7 +85,7 @@ def test_planning_cli_instruction_uses_the_goal_parser(cli, scene_file: Path, tm
 @pytest.mark.parametrize(
     ("args", "needles"),
     [
-        (("--goal", "in(red_block,red_tray)", "--planner", "nope"), ("unknown planner 'nope'",)),
+        (("--goal", "in(red_block,red_tray)", "--planner", "nope"), ("unknown planner backend 'nope'",)),
         (("--goal", "in(red_block,red_tray)", "--timeout", "0"), ("--timeout must be positive",)),
         (("--goal", "in(red_block, "), ("--goal", "cannot read goal atoms")),
         (("--goal", "in(ghost_block,red_tray)"), ("ghost_block", "not an object")),

@@ -44,3 +44,28 @@ def test_an_absent_engine_names_its_package(monkeypatch: pytest.MonkeyPatch) -> 
 
 def test_the_shipped_engines_load() -> None:
     assert engines.load_error("lpg") is None and engines.load_error("tamer") is None
+
+
+def test_a_planner_registered_at_run_time_is_made_and_checked_like_the_shipped_ones(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    from plantorv import registry
+    from plantorv.errors import BackendUnavailableError, UnknownBackendError
+    from plantorv.planning.backends import check_planner, make_planner
+
+    monkeypatch.setitem(registry._EXTRA, ("planner", "mine"), registry.BackendSpec(
+        "planner", "mine", __name__, "_MinePlanner", "a test planner"))
+    p = make_planner("mine", timeout_s=5.0, domain="stacking")
+    assert isinstance(p, _MinePlanner) and p.timeout_s == 5.0 and p.domain == "stacking"
+    with pytest.raises(BackendUnavailableError, match="planner 'mine' cannot run: no licence server"):
+        check_planner("mine")
+    with pytest.raises(UnknownBackendError, match="unknown planner backend 'nope'"):
+        check_planner("nope")
+    check_planner("auto")
+
+
+class _MinePlanner(EnginePlanner):
+    engine = "mine"
+
+    @classmethod
+    def check_available(cls) -> str | None:
+        return "no licence server"

@@ -59,7 +59,7 @@ def test_usage_errors_are_one_line_exit_2(cli, argv: list[str], needle: str) -> 
     (["hello world"], "cannot read 'hello world'"),
     ([INSTRUCTION, "--robot", "foo"], "unknown robot 'foo'"),
     ([INSTRUCTION, "--robot", "ur3://"], "give the robot's address"),
-    ([INSTRUCTION, "--planner", "lpgg"], "unknown planner 'lpgg'"),
+    ([INSTRUCTION, "--planner", "lpgg"], "unknown planner backend 'lpgg'"),
     ([INSTRUCTION, "--domain", "kitchen"], "unknown domain 'kitchen'"),
     ([INSTRUCTION, "--segmenter", "sam3"], "unknown segmenter 'sam3'"),
     ([INSTRUCTION, "--annotator", "gpt"], "unknown annotator 'gpt'"),

@@ -217,14 +217,15 @@ def run_solve(opts: SolveOptions, run: RunFolder, source: FrameSource, progress:
             run.end_attempt("verified", actions=0)
             return SolveResult("verified", run.attempt, now, None, replans)
         # -- PDDL + plan ------------------------------------------------------------------------------
-        from plantorv.planning.solve import plan_goal, prepare, write_pddl
+        from plantorv.planning.backends import make_planner
+        from plantorv.planning.solve import prepare, write_pddl
 
         with run.step("pddl"):
             _task, dom, problem = prepare(kb.state, goal, opts.domain, opts.arms)
             write_pddl(problem, dom, run.attempt_dir)
         with run.step("plan") as st:
-            plan = plan_goal(kb.state, goal, planner=opts.planner, timeout_s=opts.timeout_s, domain=opts.domain,
-                             arms=opts.arms, scene_file=str(run.path("scene.json")))
+            plan = make_planner(opts.planner, timeout_s=opts.timeout_s, domain=opts.domain,
+                                arms=opts.arms).plan(kb.state, goal, scene_file=str(run.path("scene.json")))
             from plantorv.planning import render
 
             run.write_text("plan.json", plan.model_dump_json(indent=2) + "\n")

@@ -15,8 +15,8 @@ def preflight(opts: Any, source: Any) -> None:
     from plantorv.execution.inputs import make_robot
     from plantorv.knowledge.goals import precheck_instruction
     from plantorv.perception.grounding import DEPTH_METHODS
+    from plantorv.planning.backends import check_planner
     from plantorv.planning.domains import DOMAINS
-    from plantorv.planning.solve import portfolio
 
     precheck_instruction(opts.instruction, parser=opts.parser, options=opts.parser_options)
     for kind, name, flag in (("segmenter", opts.segmenter, "--segmenter"), ("annotator", opts.annotator, "--annotator"),
@@ -41,4 +41,4 @@ def preflight(opts: Any, source: Any) -> None:
         raise InputError(f"--robot {opts.robot} needs the camera's pose in the robot base (T_base_camera) in the "
                          "rig, and it has none; run `plantorv calibrate` first", field="--rig")
     # last: it imports the engines (a few seconds), which planning would do anyway
-    portfolio(opts.planner)  # unknown, not installed or failing to import: named now
+    check_planner(opts.planner)  # unknown, not installed or failing to import: named now

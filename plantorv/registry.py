@@ -122,8 +122,10 @@ def load(kind: str, name: str) -> Any:
         ) from exc
 
 
-def availability(spec: BackendSpec) -> str | None:
-    """``None`` when the backend can be used here, else the reason it cannot."""
+def availability(spec: BackendSpec, options: Any = None) -> str | None:
+    """``None`` when the backend can be used here, else the reason it cannot. A check that takes the run's
+    options (``check_available(cls, options)``) sees them (``--model-dir``, ``--endpoint``); without
+    options it looks at what the environment gives."""
     try:
         cls = load(spec.kind, spec.name)
     except BackendUnavailableError as exc:
@@ -131,8 +133,18 @@ def availability(spec: BackendSpec) -> str | None:
     check = getattr(cls, "check_available", None)
     if callable(check):
         try:
-            reason = check()
+            reason = check(options) if options is not None and takes_options(check) else check()
         except Exception as exc:  # a broken check must not break the listing
             return f"availability check failed: {exc}"
         return str(reason) if reason else None
     return None
+
+
+def takes_options(check: Any) -> bool:
+    """Does an availability check accept the run's options?"""
+    import inspect
+
+    try:
+        return bool(inspect.signature(check).parameters)
+    except (TypeError, ValueError):
+        return False

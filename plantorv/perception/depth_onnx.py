@@ -90,8 +90,9 @@ class OnnxMonoDepth:
         self._session: Any = None
 
     @classmethod
-    def check_available(cls) -> str | None:
-        env = os.environ.get(MODEL_ENV)
+    def check_available(cls, options: BackendOptions | None = None) -> str | None:
+        given = options.model_dir if options is not None else None
+        env = str(given) if given else os.environ.get(MODEL_ENV)
         if not env:
             return f"needs --model-dir with a metric depth .onnx (or set {MODEL_ENV})"
         try:

@@ -103,6 +103,15 @@ def test_missing_model_dir_and_files(tmp_path: Path) -> None:
         SamOnnxSegmenter(model_dir=e).setup()
     with env(PLANTORV_SAM_MODEL_DIR=str(model_dir(tmp_path))):
         assert SamOnnxSegmenter.check_available() is None
+    # with the run's options, availability sees --model-dir (issue #16), not only the environment
+    from plantorv import registry
+    from plantorv.perception.base import BackendOptions
+
+    spec = registry.get_spec("segmenter", "sam-onnx")
+    with env(PLANTORV_SAM_MODEL_DIR=None):
+        assert registry.availability(spec, BackendOptions(model_dir=model_dir(tmp_path))) is None
+        assert "does not exist" in (registry.availability(spec, BackendOptions(model_dir=tmp_path / "nope")) or "")
+        assert "--model-dir" in (registry.availability(spec) or "")
 
 
 def test_decoder_with_the_wrong_layout(tmp_path: Path) -> None:

@@ -65,6 +65,8 @@ def test_usage_errors_are_one_line_exit_2(cli, argv: list[str], needle: str) -> 
     ([INSTRUCTION, "--annotator", "gpt"], "unknown annotator 'gpt'"),
     ([INSTRUCTION, "--depth-source", "lidar"], "unknown depth 'lidar'"),
     ([INSTRUCTION, "--depth-method", "mean"], "unknown depth method 'mean'"),
+    ([INSTRUCTION, "--segmenter", "sam-onnx", "--model-dir", "/no/such/models"],
+     "segmenter 'sam-onnx' cannot run: sam-onnx model dir /no/such/models does not exist"),
 ])
 def test_mistakes_are_refused_before_any_photo(tmp_path: Path, cli, extra: list[str], needle: str) -> None:  # type: ignore[no-untyped-def]
     out = tmp_path / "run"

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from plantorv.errors import ConfigError, InputError
+from plantorv.errors import BackendUnavailableError, ConfigError, InputError
 
 
 def preflight(opts: Any, source: Any) -> None:
@@ -23,6 +23,12 @@ def preflight(opts: Any, source: Any) -> None:
                              ("depth", opts.depth_source, "--depth-source")):
         if name not in registry.names(kind):
             raise ConfigError(f"unknown {kind} {name!r}; choose one of: {', '.join(registry.names(kind))}", field=flag)
+        spec = registry.get_spec(kind, name)
+        check = getattr(registry.load(kind, name), "check_available", None)
+        if check is not None and registry.takes_options(check):  # checks that see --model-dir, --endpoint
+            why = registry.availability(spec, opts.backend_options)
+            if why is not None:
+                raise BackendUnavailableError(f"{kind} {name!r} cannot run: {why}")
     if opts.parser != "grammar" and opts.parser not in registry.names("goal-parser"):
         raise ConfigError(f"unknown instruction parser {opts.parser!r}; choose one of: "
                           f"{', '.join(registry.names('goal-parser'))}", field="knowledge.parser")

@@ -136,8 +136,9 @@ class SamOnnxSegmenter:
         self.batched = False
 
     @classmethod
-    def check_available(cls) -> str | None:
-        env = os.environ.get(MODEL_DIR_ENV)
+    def check_available(cls, options: BackendOptions | None = None) -> str | None:
+        given = options.model_dir if options is not None else None
+        env = str(given) if given else os.environ.get(MODEL_DIR_ENV)
         if not env:
             return f"needs --model-dir with {EXPECTED} (or set {MODEL_DIR_ENV})"
         try:

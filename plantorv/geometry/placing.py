@@ -43,6 +43,9 @@ FINGER_THICKNESS_M = 0.010  # finger extent along the closing direction, outside
 FINGER_PAD_HEIGHT_M = 0.02  # how far the pad face reaches up from the fingertip
 GRIP_CLEARANCE_M = 0.02  # opening beyond the object's width before closing (and when releasing)
 MIN_GRIP_MARGIN_M = 0.005  # the stroke must exceed the object by this much
+# Knowledge's graspable(O) keeps a wider margin for perception and approach error: the narrow side may be
+# at most the stroke minus this (relations.lp's gripper_open_mm - grip_margin_mm; a test holds them equal).
+GRASPABLE_MARGIN_M = 0.010
 # Major/minor extent above which an object is a bar: gripped across its short side only (yaw mod 180°);
 # up to it, execution may grip either pair of faces.
 ELONGATED_RATIO = 1.5

@@ -50,8 +50,8 @@ from plantorv.sim.objects import Footprint
 RELEASE_TRAVEL_M = 0.005
 # Kept between the object or a finger and anything else: perception and placement error.
 CLEARANCE_M = 0.005
-# The widest side the gripper can close across: 85 mm stroke minus the 10 mm margin of relations.lp.
-MAX_GRIP_M = 0.075
+# The widest side the gripper can close across: the 2F-85's stroke less the graspable margin.
+MAX_GRIP_M = round(placing.GRIPPER_MAX_WIDTH_M - placing.GRASPABLE_MARGIN_M, 6)
 # Candidate spacing of the grid search, and of the tray-yaw estimate.
 SPOT_STEP_M = 0.005
 YAW_STEP_DEG = 0.5

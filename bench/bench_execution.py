@@ -12,8 +12,8 @@ import py_trees
 from bench.common import Row, timeit
 from plantorv.execution.compiler import compile_plan
 from plantorv.execution.context import ExecContext, new_namespace
-from plantorv.knowledge.state import Atom, SymbolicState
-from plantorv.planning.plan import Plan, PlanAction
+from plantorv.model.plan import Plan, PlanAction
+from plantorv.model.symbolic import Atom, SymbolicState
 
 _A = Atom(predicate="ready", args=("arm1",))
 
@@ -50,7 +50,7 @@ def _sim_run() -> tuple[float, int]:
     from plantorv.execution.runner import execute_plan
     from plantorv.execution.sim_robot import SimRobot
     from plantorv.knowledge.simscene import scene_from_world
-    from plantorv.planning.plan import MotionStep
+    from plantorv.model.plan import MotionStep
     from plantorv.sim.scenes import load_world
 
     ticks = [0]
@@ -78,7 +78,7 @@ def _place_search() -> tuple[float, float]:
     from plantorv.execution.placement import region_spot
     from plantorv.execution.targets import Belief
     from plantorv.knowledge.simscene import scene_from_world
-    from plantorv.knowledge.state import Region, SymbolicState
+    from plantorv.model.symbolic import Region, SymbolicState
     from plantorv.sim.scenes import load_world
 
     world = load_world("sim:demo:tower")

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from bench.common import Row
 from plantorv.errors import PlanningError
-from plantorv.knowledge.state import Arm, Atom, Goal, ObjectSymbol, SymbolicState
+from plantorv.model.symbolic import Arm, Atom, Goal, ObjectSymbol, SymbolicState
 from plantorv.planning import convert, engines
 from plantorv.planning.solve import plan_goal, portfolio, prepare, schedule
 

@@ -29,9 +29,9 @@ if TYPE_CHECKING:
     from plantorv.execution.robot import Robot
     from plantorv.execution.runner import ExecutionReport
     from plantorv.knowledge.facts import KnowledgeBase
-    from plantorv.knowledge.state import Goal, SymbolicState
     from plantorv.model import RGBDFrame, RGBDRig, Scene
-    from plantorv.planning.plan import Plan
+    from plantorv.model.plan import Plan
+    from plantorv.model.symbolic import Goal, SymbolicState
     from plantorv.sim.world import World
 
 

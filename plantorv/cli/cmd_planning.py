@@ -20,7 +20,7 @@ def register(app: typer.Typer) -> None:
 
 def _goal_atoms(text: str) -> tuple[Any, ...]:
     from plantorv.errors import InputError
-    from plantorv.knowledge.state import Atom
+    from plantorv.model.symbolic import Atom
 
     atoms = []
     rest = text.strip()
@@ -51,7 +51,7 @@ def _state_and_goal(scene_file: str, instruction: str | None, goal: str | None) 
     from plantorv.errors import InputError, KnowledgeError
     from plantorv.knowledge.capacity import check_capacity
     from plantorv.knowledge.facts import build_state
-    from plantorv.knowledge.state import Goal
+    from plantorv.model.symbolic import Goal
 
     scene = _load_scene(scene_file)
     state = state_with_access(scene, build_state(scene))

@@ -14,8 +14,8 @@ import numpy as np
 from plantorv.errors import ExecutionError
 from plantorv.execution.robot import Robot
 from plantorv.execution.safety import SafetyLimits
+from plantorv.model.plan import Plan
 from plantorv.model.transform import Transform
-from plantorv.planning.plan import Plan
 from plantorv.sim.world import World
 
 

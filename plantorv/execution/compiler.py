@@ -31,7 +31,7 @@ from plantorv.execution.leaves import (
     WaitForAction,
     over_all_guard,
 )
-from plantorv.planning.plan import Plan, PlanAction
+from plantorv.model.plan import Plan, PlanAction
 
 # A plan's durations estimate nominal motion time; the budget leaves room for slow speeds and
 # retries of the gripper, and the floor covers plans whose durations are abstract units.

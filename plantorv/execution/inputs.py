@@ -12,8 +12,8 @@ from plantorv.errors import InputError, SimError, UnknownBackendError
 from plantorv.execution.robot import Robot
 from plantorv.execution.safety import SafetyLimits
 from plantorv.io.jsonfile import read_json
+from plantorv.model.plan import PLAN_SCHEMA_VERSION, Plan
 from plantorv.model.scene import Scene
-from plantorv.planning.plan import PLAN_SCHEMA_VERSION, Plan
 from plantorv.sim.source import is_sim_source
 
 

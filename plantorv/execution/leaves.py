@@ -17,9 +17,9 @@ from plantorv.execution.motion import for_arm
 from plantorv.execution.poses import Waypoint
 from plantorv.execution.primitives import Primitive
 from plantorv.execution.robot import Robot
-from plantorv.knowledge.state import Atom
 from plantorv.logs import get_logger
-from plantorv.planning.plan import MotionStep, PlanAction
+from plantorv.model.plan import MotionStep, PlanAction
+from plantorv.model.symbolic import Atom
 
 log = get_logger("execution")
 

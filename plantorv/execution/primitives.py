@@ -25,7 +25,7 @@ from plantorv.execution.targets import Belief
 from plantorv.execution.traverse import grasp_depth as _grasp_depth
 from plantorv.execution.traverse import plan_traverse
 from plantorv.geometry.placing import along_tool_x
-from plantorv.planning.plan import MotionStep
+from plantorv.model.plan import MotionStep
 
 
 @dataclass(frozen=True, slots=True)

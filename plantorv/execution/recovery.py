@@ -17,7 +17,7 @@ from plantorv.execution.motion import MotionConfig, for_arm
 from plantorv.execution.robot import Robot
 from plantorv.execution.targets import Belief
 from plantorv.logs import get_logger
-from plantorv.planning.plan import MotionStep
+from plantorv.model.plan import MotionStep
 
 log = get_logger("execution")
 

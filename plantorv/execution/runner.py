@@ -23,10 +23,10 @@ from plantorv.execution.recovery import set_down_all
 from plantorv.execution.robot import Robot
 from plantorv.execution.safety import SafetyLimits
 from plantorv.execution.targets import Belief
-from plantorv.knowledge.state import Atom
 from plantorv.logs import get_logger
+from plantorv.model.plan import Plan, PlanAction
 from plantorv.model.scene import Scene
-from plantorv.planning.plan import Plan, PlanAction
+from plantorv.model.symbolic import Atom
 
 log = get_logger("execution")
 

@@ -20,10 +20,10 @@ from plantorv.errors import ExecutionError
 from plantorv.execution.robot import GRIPPER_MAX_WIDTH_M
 from plantorv.geometry.grasping import ObjectPose, wrap_yaw, yaw_period  # noqa: F401  (shared with knowledge)
 from plantorv.geometry.placing import ELONGATED_RATIO, GRIP_CLEARANCE_M, TRAY_WALL_M  # noqa: F401  (shared with knowledge)
-from plantorv.knowledge.state import SymbolicState
 from plantorv.logs import get_logger
 from plantorv.model.rig import RGBDRig
 from plantorv.model.scene import Scene, SceneObject
+from plantorv.model.symbolic import SymbolicState
 
 MAX_PCA_PIXELS = 4000
 MIN_MEASURED_WIDTH_M = 0.005  # a closed gripper reading below this is "closed on nothing", not a size

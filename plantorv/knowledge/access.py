@@ -20,7 +20,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 
 from plantorv.geometry.grasping import ObjectPose, Obstacle, find_grasp, grasp_depth
-from plantorv.knowledge.state import Atom, SymbolicState
+from plantorv.model.symbolic import Atom, SymbolicState
 
 HEMMED = "hemmed"  # derived: every grasp of the object is blocked by its neighbours
 FREES = "frees"  # derived: frees(N, O): with N moved away, O has a clear grasp

@@ -11,8 +11,8 @@ from dataclasses import dataclass
 from typing import Literal
 
 from plantorv.knowledge.asp import solve
-from plantorv.knowledge.state import GOAL_PREDICATES, Atom, Goal, SymbolicState
 from plantorv.knowledge.symbols import SYMBOL_RE
+from plantorv.model.symbolic import GOAL_PREDICATES, Atom, Goal, SymbolicState
 
 ARITY = {"in": 2, "on": 2, "on_table": 1, "clear": 1, "at_region": 2}
 assert set(ARITY) == set(GOAL_PREDICATES)

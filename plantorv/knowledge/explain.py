@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from plantorv.knowledge.checks import check_goal
 from plantorv.knowledge.facts import KnowledgeBase
-from plantorv.knowledge.state import Atom, Goal
+from plantorv.model.symbolic import Atom, Goal
 
 _NOW = ("in", "on", "on_table", "at_region")
 

@@ -25,7 +25,12 @@ from plantorv.knowledge.geometry import (
     object_source_position,
     work_frame,
 )
-from plantorv.knowledge.state import (
+from plantorv.knowledge.symbols import SymbolTable, slug
+from plantorv.knowledge.vocab import color_of, type_of
+from plantorv.logs import get_logger
+from plantorv.model.base import Vec3
+from plantorv.model.scene import Scene, SceneObject
+from plantorv.model.symbolic import (
     PREDICATES,
     ROOM_KNOWN,
     Arm,
@@ -35,11 +40,6 @@ from plantorv.knowledge.state import (
     Region,
     SymbolicState,
 )
-from plantorv.knowledge.symbols import SymbolTable, slug
-from plantorv.knowledge.vocab import color_of, type_of
-from plantorv.logs import get_logger
-from plantorv.model.base import Vec3
-from plantorv.model.scene import Scene, SceneObject
 from plantorv.sim.objects import Footprint
 
 log = get_logger("knowledge")

@@ -11,8 +11,8 @@ from typing import Any
 
 from plantorv.errors import ContradictoryGoalError, GoalError, UnreadableInstructionError
 from plantorv.knowledge.checks import GoalIssue, check_goal, errors, verify
-from plantorv.knowledge.state import Goal, SymbolicState
 from plantorv.logs import get_logger
+from plantorv.model.symbolic import Goal, SymbolicState
 
 log = get_logger("knowledge")
 

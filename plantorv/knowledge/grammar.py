@@ -49,8 +49,8 @@ from plantorv.knowledge.chunks import (
     tokenize,
 )
 from plantorv.knowledge.resolve import NUMBERS, ORDINALS, SIZE_WORDS, NounPhrase, Resolver
-from plantorv.knowledge.state import Atom, Derivation, Goal, SymbolicState
 from plantorv.knowledge.vocab import COLORS, TYPE_NOUNS, words
+from plantorv.model.symbolic import Atom, Derivation, Goal, SymbolicState
 
 
 @dataclass

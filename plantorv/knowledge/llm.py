@@ -24,8 +24,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from plantorv.errors import BackendUnavailableError, ConfigError, EndpointError, LLMAnswerError
 from plantorv.knowledge.checks import ARITY, check_goal, errors
-from plantorv.knowledge.state import Atom, Derivation, Goal, SymbolicState
 from plantorv.logs import get_logger
+from plantorv.model.symbolic import Atom, Derivation, Goal, SymbolicState
 from plantorv.net.providers import PROVIDER_CLASSES, Provider
 
 if TYPE_CHECKING:

@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from plantorv.errors import AbsentObjectError, AmbiguousReferenceError, UnknownWordError
-from plantorv.knowledge.state import ObjectSymbol, SymbolicState
 from plantorv.knowledge.vocab import COLORS, TYPE_NOUNS, singular, words
+from plantorv.model.symbolic import ObjectSymbol, SymbolicState
 
 Role = Literal["movable", "tray", "support", "any"]
 

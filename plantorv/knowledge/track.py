@@ -21,9 +21,9 @@ import math
 from collections import Counter
 from collections.abc import Iterable
 
-from plantorv.knowledge.state import Atom, ObjectSymbol, SymbolicState
 from plantorv.logs import get_logger
 from plantorv.model.scene import Scene, SceneObject
+from plantorv.model.symbolic import Atom, ObjectSymbol, SymbolicState
 
 log = get_logger("knowledge")
 

@@ -26,10 +26,10 @@ from collections.abc import Iterable, Mapping
 
 import numpy as np
 
-from plantorv.knowledge.state import Atom, ObjectSymbol, SymbolicState
 from plantorv.knowledge.track import NEAR_M, class_of, next_object_id, retagged
 from plantorv.logs import get_logger
 from plantorv.model.scene import Scene, SceneObject
+from plantorv.model.symbolic import Atom, ObjectSymbol, SymbolicState
 
 log = get_logger("knowledge")
 

@@ -24,11 +24,11 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from plantorv.knowledge.state import Atom, ObjectSymbol, SymbolicState
 from plantorv.knowledge.track import NEAR_M, base_xy, class_of, next_object_id
 from plantorv.logs import get_logger
 from plantorv.model.mask import RLEMask
 from plantorv.model.scene import Scene, SceneObject
+from plantorv.model.symbolic import Atom, ObjectSymbol, SymbolicState
 
 log = get_logger("knowledge")
 

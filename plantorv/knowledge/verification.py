@@ -10,9 +10,9 @@ from __future__ import annotations
 
 from collections import Counter, defaultdict
 
-from plantorv.knowledge.state import Atom, SymbolicState
 from plantorv.knowledge.track import ClassKey
 from plantorv.knowledge.track import class_of as class_key
+from plantorv.model.symbolic import Atom, SymbolicState
 
 
 def _arg_key(state: SymbolicState, sym: str) -> ClassKey | str:

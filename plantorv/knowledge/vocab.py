@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import re
 
-from plantorv.knowledge.state import ObjectType
+from plantorv.model.symbolic import ObjectType
 
 COLORS = (
     "red", "orange", "yellow", "green", "blue", "purple", "pink", "brown", "black", "white", "gray",

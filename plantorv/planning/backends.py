@@ -9,9 +9,9 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-from plantorv.knowledge.state import Goal, SymbolicState
+from plantorv.model.plan import Plan
+from plantorv.model.symbolic import Goal, SymbolicState
 from plantorv.planning import engines
-from plantorv.planning.plan import Plan
 
 
 class EnginePlanner:

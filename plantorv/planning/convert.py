@@ -12,9 +12,9 @@ from fractions import Fraction
 from typing import Any
 
 from plantorv.errors import PlanningError
-from plantorv.knowledge.state import PREDICATES, Atom
+from plantorv.model.plan import MotionStep, PlanAction
+from plantorv.model.symbolic import PREDICATES, Atom
 from plantorv.planning.engines import RawAction
-from plantorv.planning.plan import MotionStep, PlanAction
 
 # Motion primitives per domain action: (kind, index of the target parameter, target kind). Every action
 # has the arm first and the object it moves second.

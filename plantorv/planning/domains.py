@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from plantorv.errors import PlanningError
-from plantorv.knowledge.state import Atom, SymbolicState
+from plantorv.model.symbolic import Atom, SymbolicState
 
 DOMAINS = ("tray-sorting", "stacking", "tabletop")
 STACK_PREDICATES = frozenset({"on", "on_table", "clear"})

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from plantorv.knowledge.state import Atom
-from plantorv.planning.plan import Ordering, PlanAction
+from plantorv.model.plan import Ordering, PlanAction
+from plantorv.model.symbolic import Atom
 
 RESOURCE_PREDICATES = frozenset({"free", "tray_free", "region_free"})
 _RANK = {"causal": 0, "resource": 1, "threat": 2}

@@ -11,7 +11,7 @@ from fractions import Fraction
 from typing import Any
 
 from plantorv.errors import PlanningError
-from plantorv.knowledge.state import Atom
+from plantorv.model.symbolic import Atom
 from plantorv.planning import durations as dur
 from plantorv.planning.domains import parsed_domain
 from plantorv.planning.task import Task

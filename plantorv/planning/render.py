@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from plantorv.io.atomic import write_atomic
-from plantorv.planning.plan import Plan
+from plantorv.model.plan import Plan
 
 _LANE_H = 46
 _LEFT = 90

@@ -15,7 +15,7 @@ from fractions import Fraction
 from typing import Any
 
 from plantorv.errors import PlanningError
-from plantorv.knowledge.state import Atom
+from plantorv.model.symbolic import Atom
 from plantorv.planning import convert
 from plantorv.planning.engines import RawAction
 

@@ -9,12 +9,12 @@ from typing import Any
 
 from plantorv.errors import PlanningError
 from plantorv.io.atomic import write_text_atomic
-from plantorv.knowledge.state import Arm, Goal, SymbolicState
 from plantorv.logs import get_logger
+from plantorv.model.plan import Plan
+from plantorv.model.symbolic import Arm, Goal, SymbolicState
 from plantorv.planning import convert, engines
 from plantorv.planning.domains import DOMAINS, choose_domain, domain_text
 from plantorv.planning.partial_order import derive_orderings
-from plantorv.planning.plan import Plan
 from plantorv.planning.problem import build_problem
 from plantorv.planning.separation import EPSILON_S, separate
 from plantorv.planning.simplify import drop_round_trips

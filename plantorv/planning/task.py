@@ -7,7 +7,7 @@ told without search: unknown symbols, contradictory goal atoms, objects that can
 or places no arm reaches, and full target trays nothing can be taken out of. Each is a one-line
 :class:`PlanningError`.
 
-Tray room (``room(T)``, see :mod:`plantorv.knowledge.state`): a tray the knowledge layer measured
+Tray room (``room(T)``, see :mod:`plantorv.model.symbolic`): a tray the knowledge layer measured
 (``room_known(T)``) has room only if ``room(T)`` holds; a tray it did not measure (abstract states,
 scenes without geometry) is unlimited and gets ``room(T)`` here. The graspable objects in a full target
 tray join the task (they may have to make room), and the returned ``Task.state`` carries the added
@@ -20,9 +20,9 @@ import math
 from dataclasses import dataclass, field
 
 from plantorv.errors import PlanningError
-from plantorv.knowledge.state import ROOM_KNOWN, Arm, Atom, ObjectSymbol, Region, SymbolicState
 from plantorv.logs import get_logger
 from plantorv.model.base import Vec3
+from plantorv.model.symbolic import ROOM_KNOWN, Arm, Atom, ObjectSymbol, Region, SymbolicState
 
 log = get_logger("planning")
 

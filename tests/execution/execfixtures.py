@@ -7,11 +7,11 @@ import math
 import cv2
 import numpy as np
 
-from plantorv.knowledge.state import Atom, ObjectSymbol, SymbolicState
 from plantorv.model.mask import RLEMask
+from plantorv.model.plan import MotionStep, Ordering, Plan, PlanAction
 from plantorv.model.rig import RGBDRig
 from plantorv.model.scene import ImageSize, ObjectAttributes, Provenance, Scene, SceneObject
-from plantorv.planning.plan import MotionStep, Ordering, Plan, PlanAction
+from plantorv.model.symbolic import Atom, ObjectSymbol, SymbolicState
 from plantorv.sim.objects import PALETTE, SimObject
 from plantorv.sim.rig import default_rig
 from plantorv.sim.world import World

@@ -17,8 +17,8 @@ from plantorv.execution.runner import dry_run, execute_plan
 from plantorv.execution.safety import SafetyLimits
 from plantorv.execution.sim_robot import SimRobot
 from plantorv.execution.traverse import closest_approach, route
+from plantorv.model.plan import Plan
 from plantorv.model.transform import Transform
-from plantorv.planning.plan import Plan
 from plantorv.sim.objects import PALETTE, SimObject
 from plantorv.sim.world import World
 from tests.execution.execfixtures import block, move_to_tray, scene_from_world, symbolic, tray

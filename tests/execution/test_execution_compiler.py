@@ -11,8 +11,8 @@ from plantorv.errors import BackendUnavailableError, ExecutionError
 from plantorv.execution.compiler import action_budget_s, compile_plan, execution_order
 from plantorv.execution.export import bt_xml, dot_text, render_image, text_tree
 from plantorv.execution.runner import execute_plan
-from plantorv.knowledge.state import Arm, Atom
-from plantorv.planning.plan import Ordering, Plan, PlanAction
+from plantorv.model.plan import Ordering, Plan, PlanAction
+from plantorv.model.symbolic import Arm, Atom
 from tests.execution.execfixtures import FakeArm, move_to_tray, scene_from_world, sort_plan, sort_world
 
 
@@ -48,14 +48,14 @@ def test_one_arm_is_a_memory_sequence_in_plan_order() -> None:
 
 def test_world_state_flows_through_effects_and_conditions() -> None:
     plan = Plan(domain="d", actions=(_abstract(0, None, 0.0, add=(B,)), _abstract(1, None, 1.0, pre=(B,), add=(C,))),
-                state=__import__("plantorv.knowledge.state", fromlist=["SymbolicState"]).SymbolicState(atoms=(A,)))
+                state=__import__("plantorv.model.symbolic", fromlist=["SymbolicState"]).SymbolicState(atoms=(A,)))
     report, _ = _run(plan)
     assert report.success, report.summary()
     assert [r.status for r in report.actions] == ["success", "success"]
 
 
 def test_failed_at_start_condition_names_the_atom_and_stops_later_actions() -> None:
-    from plantorv.knowledge.state import SymbolicState
+    from plantorv.model.symbolic import SymbolicState
 
     plan = Plan(domain="d", actions=(_abstract(0, None, 0.0, pre=(C,)), _abstract(1, None, 1.0)), state=SymbolicState(atoms=(A,)))
     report, arms = _run(plan)
@@ -66,7 +66,7 @@ def test_failed_at_start_condition_names_the_atom_and_stops_later_actions() -> N
 
 
 def test_at_end_condition_failure() -> None:
-    from plantorv.knowledge.state import SymbolicState
+    from plantorv.model.symbolic import SymbolicState
 
     plan = Plan(domain="d", actions=(_abstract(0, None, 0.0, at_end=(C,)),), state=SymbolicState(atoms=(A,)))
     report, _ = _run(plan)
@@ -74,7 +74,7 @@ def test_at_end_condition_failure() -> None:
 
 
 def test_parallel_arms_with_cross_branch_wait() -> None:
-    from plantorv.knowledge.state import SymbolicState
+    from plantorv.model.symbolic import SymbolicState
 
     state = SymbolicState(arms=(Arm(symbol="left"), Arm(symbol="right")), atoms=(A,))
     # right's action 1 needs B, which only left's action 0 produces: the wait must hold it back.
@@ -93,7 +93,7 @@ def test_parallel_arms_with_cross_branch_wait() -> None:
 
 
 def test_wait_fails_when_the_awaited_action_fails() -> None:
-    from plantorv.knowledge.state import SymbolicState
+    from plantorv.model.symbolic import SymbolicState
 
     state = SymbolicState(arms=(Arm(symbol="left"), Arm(symbol="right")), atoms=(A,))
     plan = Plan(domain="d", state=state, actions=(_abstract(0, "left", 0.0, pre=(C,)), _abstract(1, "right", 0.0)),
@@ -115,7 +115,7 @@ def test_timeout_halts_a_hung_motion_and_stops_the_robot() -> None:
 
 
 def test_over_all_guard_halts_motion_when_condition_is_deleted() -> None:
-    from plantorv.knowledge.state import SymbolicState
+    from plantorv.model.symbolic import SymbolicState
 
     w = sort_world()
     base = move_to_tray(0, "b_red", "t_red", 0.0)
@@ -196,8 +196,8 @@ def test_png_without_graphviz_is_a_clear_error(monkeypatch: pytest.MonkeyPatch) 
 
 
 def test_over_all_violated_by_the_other_arm_halts_the_motion_mid_move() -> None:
-    from plantorv.knowledge.state import SymbolicState
-    from plantorv.planning.plan import MotionStep
+    from plantorv.model.plan import MotionStep
+    from plantorv.model.symbolic import SymbolicState
 
     w = sort_world()
     state = sort_plan(w).state

@@ -13,7 +13,7 @@ from plantorv.execution.gripper import RobotiqGripper
 from plantorv.execution.mock import FakeController, FakeGripperServer, MockFaults, MockRobot
 from plantorv.execution.runner import execute_plan
 from plantorv.execution.ur3 import UR3Robot
-from plantorv.planning.plan import Plan
+from plantorv.model.plan import Plan
 from tests.execution.execfixtures import scene_from_world, sort_plan, sort_world
 
 MOTION = {"moveL", "moveJ", "speedL", "servoL"}

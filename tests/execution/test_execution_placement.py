@@ -15,9 +15,9 @@ from plantorv.execution.primitives import build
 from plantorv.execution.runner import dry_run, execute_plan
 from plantorv.execution.sim_robot import SimRobot
 from plantorv.execution.targets import Belief, object_pose
-from plantorv.knowledge.state import Atom, Region, SymbolicState
+from plantorv.model.plan import MotionStep, Plan, PlanAction
 from plantorv.model.scene import SceneObject
-from plantorv.planning.plan import MotionStep, Plan, PlanAction
+from plantorv.model.symbolic import Atom, Region, SymbolicState
 from plantorv.sim.objects import PALETTE, SimObject
 from plantorv.sim.scenes import load_world
 from plantorv.sim.world import World

@@ -15,9 +15,9 @@ from plantorv.execution.poses import TcpPose, matrix_to_rotvec, rotvec_to_matrix
 from plantorv.execution.primitives import build
 from plantorv.execution.safety import SafetyLimits
 from plantorv.execution.targets import Belief, grasp_point, wrap_yaw
-from plantorv.knowledge.state import Region, SymbolicState
+from plantorv.model.plan import MotionStep
 from plantorv.model.scene import SceneObject
-from plantorv.planning.plan import MotionStep
+from plantorv.model.symbolic import Region, SymbolicState
 from plantorv.sim.rig import default_rig
 from plantorv.sim.world import World
 from tests.execution.execfixtures import (

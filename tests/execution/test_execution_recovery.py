@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from plantorv.execution.runner import execute_plan
 from plantorv.execution.sim_robot import SimRobot
-from plantorv.planning.plan import MotionStep, Plan, PlanAction
+from plantorv.model.plan import MotionStep, Plan, PlanAction
 from tests.execution.execfixtures import full_tray_world, scene_from_world, symbolic
 
 

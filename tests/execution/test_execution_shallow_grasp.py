@@ -50,8 +50,8 @@ def test_the_pick_and_the_place_use_the_shallow_depth(monkeypatch: pytest.Monkey
     from plantorv.execution.motion import MotionConfig
     from plantorv.execution.poses import TcpPose
     from plantorv.execution.targets import Belief
-    from plantorv.knowledge.state import SymbolicState
-    from plantorv.planning.plan import MotionStep
+    from plantorv.model.plan import MotionStep
+    from plantorv.model.symbolic import SymbolicState
 
     me = _wedged(0.048)
     belief = Belief({"b": me, "tray": TRAY}, {"b_sym": "b", "t_sym": "tray"}, SymbolicState(objects=()))
@@ -75,7 +75,7 @@ def test_a_hemmed_block_is_named_as_the_plan_names_it() -> None:
     from plantorv.errors import ExecutionError
     from plantorv.execution.placement import choose_grasp
     from plantorv.execution.targets import Belief
-    from plantorv.knowledge.state import SymbolicState
+    from plantorv.model.symbolic import SymbolicState
 
     me = _wedged(0.04)
     belief = Belief({"b": me, "tray": TRAY}, {"b_sym": "b", "t_sym": "tray"}, SymbolicState(objects=()))

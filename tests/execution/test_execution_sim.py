@@ -10,8 +10,8 @@ from plantorv.execution import kinematics
 from plantorv.execution.poses import TcpPose
 from plantorv.execution.runner import execute_plan
 from plantorv.execution.sim_robot import SimRobot
-from plantorv.knowledge.state import Atom
-from plantorv.planning.plan import MotionStep, Plan, PlanAction
+from plantorv.model.plan import MotionStep, Plan, PlanAction
+from plantorv.model.symbolic import Atom
 from plantorv.sim.scenes import load_world
 from tests.execution.execfixtures import move_to_tray, scene_from_world, sort_plan, sort_world
 
@@ -116,8 +116,8 @@ def test_joint_space_motion_advances_with_the_simulated_clock() -> None:
 
 def test_two_arms_run_in_parallel_with_a_cross_arm_wait() -> None:
     from plantorv.execution.arms import sim_robots
-    from plantorv.knowledge.state import Arm
-    from plantorv.planning.plan import Ordering
+    from plantorv.model.plan import Ordering
+    from plantorv.model.symbolic import Arm
     from plantorv.sim.world import World
     from tests.execution.execfixtures import block, symbolic, tray
 
@@ -145,7 +145,7 @@ def test_two_arms_run_in_parallel_with_a_cross_arm_wait() -> None:
 
 def test_a_two_arm_plan_needs_a_robot_per_arm() -> None:
     from plantorv.errors import ExecutionError
-    from plantorv.knowledge.state import Arm
+    from plantorv.model.symbolic import Arm
 
     w = sort_world()
     plan = sort_plan(w)

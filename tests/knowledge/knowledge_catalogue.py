@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
-    from plantorv.knowledge.state import SymbolicState
+    from plantorv.model.symbolic import SymbolicState
 
 HERE = Path(__file__).parent
 SCENES = HERE / "scenes"

@@ -10,7 +10,7 @@ from plantorv.errors import KnowledgeError
 from plantorv.io.scenefile import load_scene, scene_from_dict
 from plantorv.knowledge.asp import default_consts, parse_consts
 from plantorv.knowledge.facts import build_kb, build_state
-from plantorv.knowledge.state import Arm, Atom
+from plantorv.model.symbolic import Arm, Atom
 from tests.knowledge.knowledge_catalogue import SCENES, catalogue, paper_scenes, render
 
 CATALOGUE = catalogue()

@@ -7,7 +7,7 @@ import json
 from plantorv.io.scenefile import load_scene, scene_from_dict
 from plantorv.knowledge.checks import check_goal, verify
 from plantorv.knowledge.facts import build_state
-from plantorv.knowledge.state import Atom, Goal
+from plantorv.model.symbolic import Atom, Goal
 from tests.knowledge.knowledge_catalogue import SCENES
 
 

@@ -13,7 +13,7 @@ from plantorv.errors import (
 )
 from plantorv.knowledge.facts import build_state
 from plantorv.knowledge.goals import parse_instruction
-from plantorv.knowledge.state import SymbolicState
+from plantorv.model.symbolic import SymbolicState
 from tests.knowledge.knowledge_catalogue import scene_state
 
 

@@ -9,7 +9,7 @@ import pytest
 from plantorv.errors import AmbiguousReferenceError, GoalError, UnknownWordError
 from plantorv.knowledge.facts import build_state
 from plantorv.knowledge.goals import parse_instruction
-from plantorv.knowledge.state import SymbolicState
+from plantorv.model.symbolic import SymbolicState
 from tests.knowledge.knowledge_catalogue import scene_state
 
 

@@ -12,7 +12,7 @@ from plantorv.io.scenefile import load_scene, scene_from_dict
 from plantorv.knowledge import spots
 from plantorv.knowledge.facts import build_kb, build_state
 from plantorv.knowledge.goals import parse_instruction
-from plantorv.knowledge.state import ROOM_KNOWN, Atom
+from plantorv.model.symbolic import ROOM_KNOWN, Atom
 from tests.knowledge.knowledge_catalogue import SCENES
 
 TRAY = ((0.30, 0.20), (0.16, 0.12))  # centre, axis-aligned 16 x 12 cm: a 15 x 11 cm floor

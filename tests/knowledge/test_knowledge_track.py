@@ -7,9 +7,9 @@ from typing import Any
 
 from plantorv.io.scenefile import scene_from_dict
 from plantorv.knowledge.facts import build_kb
-from plantorv.knowledge.state import Atom
 from plantorv.knowledge.track import carry_goal, expected_places, reidentify
 from plantorv.model.scene import Scene
+from plantorv.model.symbolic import Atom
 from tests.knowledge.knowledge_catalogue import BLOCK, block, obj, scene, tray
 
 

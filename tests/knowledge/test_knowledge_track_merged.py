@@ -12,11 +12,11 @@ import pytest
 
 from plantorv.io.scenefile import scene_from_dict
 from plantorv.knowledge.facts import build_kb
-from plantorv.knowledge.state import Atom
 from plantorv.knowledge.track_stacks import resolve_stacks
 from plantorv.knowledge.track_trays import resolve_trays
 from plantorv.model.mask import RLEMask
 from plantorv.model.scene import Scene, SceneObject
+from plantorv.model.symbolic import Atom
 from tests.knowledge.knowledge_catalogue import BLOCK, block, scene, tray
 
 

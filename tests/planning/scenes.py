@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from plantorv.knowledge.state import Arm, Atom, Goal, ObjectSymbol, Region, SymbolicState
+from plantorv.model.symbolic import Arm, Atom, Goal, ObjectSymbol, Region, SymbolicState
 
 COLOURS = ("red", "green", "blue", "yellow", "orange", "purple")
 

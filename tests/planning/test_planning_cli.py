@@ -9,7 +9,7 @@ from pathlib import Path
 import cv2
 import pytest
 
-from plantorv.planning.plan import Plan
+from plantorv.model.plan import Plan
 from tests.conftest import assert_one_line_error
 
 TRAY = (0.20, 0.15, 0.05)

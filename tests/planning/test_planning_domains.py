@@ -40,7 +40,7 @@ def test_planning_domain_choice_follows_the_goal() -> None:
 
 def test_planning_problem_keeps_only_relevant_objects() -> None:
     st, _ = scenes.colors()
-    from plantorv.knowledge.state import Goal
+    from plantorv.model.symbolic import Goal
 
     g = Goal(instruction="", atoms=(scenes.at("on", "blue_block", "yellow_block"),))
     task, dom, problem = prepare(st, g)

@@ -13,7 +13,7 @@ import pytest
 from unified_planning.shortcuts import BoolType, DurativeAction, EndTiming, Fluent, Object, Problem, UserType
 
 from plantorv.errors import PlanningError
-from plantorv.knowledge.state import ROOM_KNOWN, Arm, Atom, Goal, SymbolicState
+from plantorv.model.symbolic import ROOM_KNOWN, Arm, Atom, Goal, SymbolicState
 from plantorv.planning import convert, engines
 from plantorv.planning.solve import _failure, plan_goal, prepare
 from tests.planning import scenes

@@ -11,9 +11,9 @@ from plantorv.errors import PlanningError
 from plantorv.knowledge.facts import build_state
 from plantorv.knowledge.goals import parse_instruction
 from plantorv.knowledge.simscene import load_scene_or_sim
-from plantorv.knowledge.state import Atom, SymbolicState
+from plantorv.model.plan import Plan
 from plantorv.model.scene import Scene
-from plantorv.planning.plan import Plan
+from plantorv.model.symbolic import Atom, SymbolicState
 from plantorv.planning.solve import plan_goal, prepare, write_pddl
 from tests.conftest import assert_one_line_error
 from tests.planning import scenes

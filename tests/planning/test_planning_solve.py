@@ -7,7 +7,7 @@ import time
 import pytest
 
 from plantorv.errors import PlanningError
-from plantorv.knowledge.state import Arm, Goal, Region, SymbolicState
+from plantorv.model.symbolic import Arm, Goal, Region, SymbolicState
 from plantorv.planning import engines
 from plantorv.planning.durations import MAX_DURATION, MIN_DURATION
 from plantorv.planning.solve import plan_goal

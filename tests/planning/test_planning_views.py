@@ -9,10 +9,10 @@ import cv2
 import pytest
 
 from plantorv.errors import PlanningError
-from plantorv.knowledge.state import Atom
+from plantorv.model.plan import PlanAction
+from plantorv.model.symbolic import Atom
 from plantorv.planning import convert, engines, render
 from plantorv.planning.partial_order import derive_orderings
-from plantorv.planning.plan import PlanAction
 from plantorv.planning.solve import plan_goal, prepare
 from tests.planning import scenes
 

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from plantorv.knowledge.state import Atom, ObjectSymbol, SymbolicState
 from plantorv.knowledge.verification import verify_by_class
+from plantorv.model.symbolic import Atom, ObjectSymbol, SymbolicState
 
 
 def _obj(sym: str, tag: str, typ: str, color: str) -> ObjectSymbol:

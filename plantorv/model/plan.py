@@ -11,8 +11,8 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
-from plantorv.knowledge.state import Atom, SymbolicState
 from plantorv.model.base import Frozen
+from plantorv.model.symbolic import Atom, SymbolicState
 
 PLAN_SCHEMA_VERSION = "plantorv.plan/1"
 

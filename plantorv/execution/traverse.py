@@ -21,8 +21,8 @@ import numpy as np
 from plantorv.errors import ExecutionError
 from plantorv.execution.clearance import Obstacle, obstacles
 from plantorv.execution.targets import Belief, ObjectPose
+from plantorv.geometry.footprint import Footprint
 from plantorv.geometry.grasping import grasp_depth as geometry_grasp_depth
-from plantorv.sim.objects import Footprint
 
 if TYPE_CHECKING:
     from plantorv.execution.motion import MotionConfig

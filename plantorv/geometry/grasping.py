@@ -14,6 +14,7 @@ import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 
+from plantorv.geometry.footprint import Footprint
 from plantorv.geometry.placing import (
     ELONGATED_RATIO,
     FINGER_CLEARANCE_M,
@@ -29,7 +30,6 @@ from plantorv.geometry.placing import (
     openings,
     tray_walls,
 )
-from plantorv.sim.objects import Footprint
 
 
 @dataclass(frozen=True, slots=True)

@@ -2,7 +2,7 @@
 
 Frame: the table plane (robot base frame, metres); heights are base-frame z. A tray is a rectangle
 (centre, long x short side, yaw of the long side) with walls :data:`TRAY_WALL_M` thick up to its rim.
-An obstacle is anything with a :class:`~plantorv.sim.objects.Footprint` and a top height.
+An obstacle is anything with a :class:`~plantorv.geometry.footprint.Footprint` and a top height.
 
 Putting an object down at (x, y) is clear when, for the tool yaw squared with the tray or a quarter
 turn from it:
@@ -27,7 +27,7 @@ from typing import Protocol, TypeVar
 
 import numpy as np
 
-from plantorv.sim.objects import TRAY_WALL_M, Footprint
+from plantorv.geometry.footprint import TRAY_WALL_M, Footprint
 
 __all__ = [
     "ELONGATED_RATIO", "FINGER_CLEARANCE_M", "FINGER_DEPTH_M", "FINGER_PAD_HEIGHT_M", "FINGER_PAD_WIDTH_M", "FINGER_THICKNESS_M",

@@ -18,10 +18,10 @@ from collections.abc import Sequence
 
 from plantorv.errors import GoalError
 from plantorv.geometry import placing
+from plantorv.geometry.footprint import Footprint
 from plantorv.knowledge import spots
 from plantorv.model.scene import Scene, SceneObject
 from plantorv.model.symbolic import Atom, SymbolicState
-from plantorv.sim.objects import Footprint
 
 NEAR_M = 0.06  # neighbours this close to a tray's outline can touch the fingers over its rim
 

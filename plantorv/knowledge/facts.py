@@ -16,6 +16,7 @@ import numpy as np
 
 from plantorv.errors import KnowledgeError
 from plantorv.geometry import placing
+from plantorv.geometry.footprint import Footprint
 from plantorv.knowledge import spots
 from plantorv.knowledge.asp import AspResult, default_consts, no_gc, solve
 from plantorv.knowledge.geometry import (
@@ -40,7 +41,6 @@ from plantorv.model.symbolic import (
     Region,
     SymbolicState,
 )
-from plantorv.sim.objects import Footprint
 
 log = get_logger("knowledge")
 

@@ -42,9 +42,9 @@ from functools import lru_cache
 import numpy as np
 
 from plantorv.geometry import placing
+from plantorv.geometry.footprint import Footprint
 from plantorv.geometry.placing import FINGER_PAD_WIDTH_M, FINGER_THICKNESS_M, TRAY_WALL_M
 from plantorv.model.scene import SceneObject
-from plantorv.sim.objects import Footprint
 
 # Each finger moves this far out to release (execution opens at least 10 mm wider than the object).
 RELEASE_TRAVEL_M = 0.005

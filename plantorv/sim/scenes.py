@@ -17,8 +17,9 @@ from pathlib import Path
 import numpy as np
 
 from plantorv.errors import SimError
+from plantorv.geometry.footprint import Footprint
 from plantorv.sim.markers import BASE_MARKER_XY, WORLD_MARKER_XY
-from plantorv.sim.objects import PALETTE, Footprint, Kind, SimObject
+from plantorv.sim.objects import PALETTE, Kind, SimObject
 from plantorv.sim.world import World
 
 DEFAULT_DEMO = "trays"

@@ -183,7 +183,7 @@ def test_duplicate_ids_and_bad_sizes_are_refused() -> None:
 
 
 def test_footprint_geometry() -> None:
-    from plantorv.sim.objects import Footprint
+    from plantorv.geometry.footprint import Footprint
 
     a = Footprint(0.0, 0.0, 0.02, 0.02, 0.0, circle=False)
     rotated = Footprint(0.045, 0.0, 0.02, 0.02, math.pi / 4, circle=False)  # corner reaches x = 0.0167

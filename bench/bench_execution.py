@@ -49,7 +49,7 @@ def _tick_peer(n: int) -> float:
 def _sim_run() -> tuple[float, int]:
     from plantorv.execution.runner import execute_plan
     from plantorv.execution.sim_robot import SimRobot
-    from plantorv.knowledge.simscene import scene_from_world
+    from plantorv.sim.scene import scene_from_world
     from plantorv.model.plan import MotionStep
     from plantorv.sim.scenes import load_world
 
@@ -77,7 +77,7 @@ def _place_search() -> tuple[float, float]:
     from plantorv.errors import ExecutionError
     from plantorv.execution.placement import region_spot
     from plantorv.execution.targets import Belief
-    from plantorv.knowledge.simscene import scene_from_world
+    from plantorv.sim.scene import scene_from_world
     from plantorv.model.symbolic import Region, SymbolicState
     from plantorv.sim.scenes import load_world
 

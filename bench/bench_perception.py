@@ -111,7 +111,7 @@ def run(quick: bool) -> list[Row]:
     from plantorv.perception.pipeline import make_context, perceive
     from plantorv.perception.registration import register_depth, register_frame
     from plantorv.perception.segmenters.geometric import GeometricSegmenter
-    from plantorv.perception.simcheck import render_demo, score
+    from plantorv.evaluation.simscore import render_demo, score
     from plantorv.perception.surfaces import surface
     from plantorv.perception.table import fit_table
     from plantorv.sim.scenes import demo_names

@@ -19,7 +19,7 @@ def register(app: typer.Typer) -> None:
 def _kb(scene: str, const: list[str] | None) -> Any:
     from plantorv.cli.access import knowledge_of
     from plantorv.knowledge.asp import parse_consts
-    from plantorv.knowledge.simscene import load_scene_or_sim
+    from plantorv.sim.scene import load_scene_or_sim
 
     consts = parse_consts(const or [])
     return knowledge_of(load_scene_or_sim(scene), consts=consts)

@@ -13,7 +13,7 @@ from typing import Any
 import typer
 
 from plantorv.errors import InputError
-from plantorv.sim.source import demo_source
+from plantorv.sim.source import as_sim_source
 
 
 def register(app: typer.Typer) -> None:
@@ -80,13 +80,14 @@ def _demo_frame(name: str) -> tuple[Any, list[str], str]:
     from plantorv.model.frame import RGBDFrame
     from plantorv.sim.render import render
     from plantorv.sim.rig import default_rig
-    from plantorv.sim.scenes import demo_world
+    from plantorv.sim.scenes import load_world
 
-    world = demo_world(name)
+    source = as_sim_source(name)  # a demo name, or any sim: source (sim:random:<seed>, sim:file:<path>)
+    world = load_world(source)
     rig = default_rig()
     result = render(world, rig)
-    frame = RGBDFrame(rig=rig, rgb=result.rgb, depth=result.depth, name=f"demo-{name}")
-    return frame, world.labels, demo_source(name)
+    frame = RGBDFrame(rig=rig, rgb=result.rgb, depth=result.depth, name=world.name)
+    return frame, world.labels, source
 
 
 def perceive(
@@ -96,7 +97,7 @@ def perceive(
     labels: Path = typer.Option(None, "--labels", help="Closed label list, one per line."),
     scene_dir: Path = typer.Option(None, "--scene-dir", help="Dataset folder (rgb/, depth/, rig.yaml)."),
     frame_no: int = typer.Option(None, "--frame", help="Frame number in --scene-dir."),
-    demo: str = typer.Option(None, "--demo", help="Synthetic demo scene when no files are given (default trays)."),
+    demo: str = typer.Option(None, "--demo", help="Synthetic scene when no files are given: a demo name or a sim: source (default trays)."),
     segmenter: str = typer.Option(None, "--segmenter", help="Segmentation backend (default geometric)."),
     annotator: str = typer.Option(None, "--annotator", help="Annotation backend (default heuristic)."),
     depth_source: str = typer.Option(None, "--depth-source", help="Depth source (default sensor)."),

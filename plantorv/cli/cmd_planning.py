@@ -38,7 +38,7 @@ def _goal_atoms(text: str) -> tuple[Any, ...]:
 
 def _load_scene(source: str) -> Any:
     if is_sim_source(source):  # a ground-truth scene from the simulator (imported only then)
-        from plantorv.knowledge.simscene import load_scene_or_sim
+        from plantorv.sim.scene import load_scene_or_sim
 
         return load_scene_or_sim(source)
     from plantorv.io.scenefile import load_scene

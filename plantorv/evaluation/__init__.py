@@ -9,6 +9,7 @@
   recall, precision, position, depth and grasp errors
 - :mod:`~plantorv.evaluation.runs` / :mod:`~plantorv.evaluation.evaluate` — cached runs over a dataset
 - :mod:`~plantorv.evaluation.tables` — CSV, markdown and LaTeX in the paper's layout
+- :mod:`~plantorv.evaluation.simscore` — one perceived scene scored against a synthetic frame's ground truth
 
 Only :mod:`~plantorv.evaluation.perceivers` imports the perception layer; nothing but the CLI imports this
 package. Reproduce the synthetic tables with::

@@ -69,7 +69,7 @@ def scene_path_for(plan: Plan, plan_path: Path, scene: Path | None) -> Path | st
 def load_plan_scene(source: Path | str) -> Scene:
     """Read the scene file, or build the ground-truth scene of a ``sim:...`` source."""
     if isinstance(source, str) and is_sim_source(source):
-        from plantorv.knowledge.simscene import load_scene_or_sim
+        from plantorv.sim.scene import load_scene_or_sim
 
         return load_scene_or_sim(source)
     from plantorv.io.scenefile import load_scene

@@ -13,6 +13,8 @@ Map of the package (frame: robot base, z up, table top at z = 0):
 - :mod:`.sensor`   the ToF depth noise model (``DepthEffects``).
 - :mod:`.markers`  ArUco stickers (DICT_6X6_250; world id 1, robot base id 2, objects from 4).
 - :mod:`.groundtruth` ``FrameTruth`` per frame; :mod:`.dataset` writes the dataset layout.
+- :mod:`.scene`    a ground-truth ``Scene`` straight from a world (no rendering); ``load_scene_or_sim``.
+- :mod:`.source`   the one parser of ``sim:`` source strings.
 
 Nothing here imports perception, knowledge, planning or execution.
 """

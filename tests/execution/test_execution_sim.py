@@ -37,7 +37,7 @@ def test_sort_plan_moves_the_blocks_into_their_trays() -> None:
 
 
 def test_paper_sort_trays_demo_reaches_the_goal() -> None:
-    from plantorv.knowledge.simscene import scene_from_world as gt_scene
+    from plantorv.sim.scene import scene_from_world as gt_scene
 
     w = load_world("sim:demo:sort-trays")
     scene = gt_scene(w, "sim:demo:sort-trays")
@@ -64,7 +64,7 @@ def test_planner_to_sim_end_to_end() -> None:
     try:
         from plantorv.knowledge.facts import build_state
         from plantorv.knowledge.goals import parse_instruction
-        from plantorv.knowledge.simscene import scene_from_world as gt_scene
+        from plantorv.sim.scene import scene_from_world as gt_scene
         from plantorv.planning.solve import plan_goal
     except ImportError as exc:  # another layer not installed in this checkout
         pytest.skip(str(exc))

@@ -135,7 +135,7 @@ def test_object_without_position_is_unlocated() -> None:
 @pytest.mark.parametrize("demo", ["trays", "sort-trays", "tower", "colors"])
 def test_sim_demo_ground_truth(demo: str) -> None:
     import plantorv.sim.scenes as sim
-    from plantorv.knowledge.simscene import scene_from_world
+    from plantorv.sim.scene import scene_from_world
 
     world = sim.demo_world(demo)
     kb = build_kb(scene_from_world(world, f"sim:demo:{demo}"))
@@ -158,7 +158,7 @@ def test_sim_demo_ground_truth(demo: str) -> None:
 @pytest.mark.parametrize("seed", [3, 12, 21, 26])
 def test_sim_random_worlds_support_relations(seed: int) -> None:
     import plantorv.sim.scenes as sim
-    from plantorv.knowledge.simscene import scene_from_world
+    from plantorv.sim.scene import scene_from_world
 
     world = sim.random_world(seed)
     kb = build_kb(scene_from_world(world))
@@ -188,7 +188,7 @@ def test_footprint_width_decides_graspability_of_a_turned_object() -> None:
 
 def test_sim_sort_demo_charger_is_graspable() -> None:
     import plantorv.sim.scenes as sim
-    from plantorv.knowledge.simscene import scene_from_world
+    from plantorv.sim.scene import scene_from_world
 
     state = build_state(scene_from_world(sim.demo_world("sort-trays")))
     assert all(o.graspable for o in state.objects if o.type != "tray")

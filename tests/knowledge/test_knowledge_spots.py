@@ -81,7 +81,7 @@ def test_typical_footprint_is_the_lower_median() -> None:
 
 
 def test_trays_demo_red_tray_is_full_the_others_have_room() -> None:
-    from plantorv.knowledge.simscene import load_scene_or_sim
+    from plantorv.sim.scene import load_scene_or_sim
 
     kb = build_kb(load_scene_or_sim("sim:demo:trays"))
     assert kb.rooms == {"blue_tray": True, "green_tray": True, "red_tray": False}
@@ -122,7 +122,7 @@ def test_collective_phrase_leaves_ungraspable_objects_out_named_ones_stay() -> N
 
 
 def test_matching_collective_leaves_out_an_ungraspable_object_that_has_a_tray() -> None:
-    from plantorv.knowledge.simscene import load_scene_or_sim
+    from plantorv.sim.scene import load_scene_or_sim
 
     scene = load_scene_or_sim("sim:demo:trays")
     objs = tuple(o.model_copy(update={"depth_spread_mm": 40.0}) if o.id == "blue_block_2" else o for o in scene.objects)

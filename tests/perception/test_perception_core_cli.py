@@ -133,3 +133,19 @@ def test_no_input_perceives_the_default_synthetic_scene(cli, tmp_path: Path) -> 
         assert name in tags
     assert tags.count("Blue block") == 2  # one on the table, one inside the red tray
     assert (tmp_path / "scene_overlay.png").is_file()
+
+
+def test_demo_takes_any_simulator_source(cli, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    """``--demo`` reads every sim: source the other commands read (a random world here), and names the one
+    it rendered in the scene's provenance; a bad one is a one-line error."""
+    from plantorv.sim.scenes import random_world
+
+    out = tmp_path / "scene.json"
+    r = cli("perceive", "--demo", "sim:random:40031:1", "-o", out)
+    assert r.code == 0, r.err
+    data = json.loads(out.read_text())
+    assert data["provenance"]["source"] == "sim:random:40031:1"
+    want = {o.color for o in random_world(40031, 1).placed if o.kind == "tray"}
+    seen = {o["tag"].split()[0].lower() for o in data["objects"] if o["tag"].lower().endswith("tray")}
+    assert want <= seen, (want, seen)
+    assert_one_line_error(cli("perceive", "--demo", "sim:random:x", "-o", tmp_path / "b.json"), "sim:random:x")

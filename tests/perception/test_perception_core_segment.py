@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from plantorv.perception.pipeline import perceive
-from plantorv.perception.simcheck import render_demo, score
+from plantorv.evaluation.simscore import render_demo, score
 from tests.perception.perception_core_synth import demo_objects, frame_of, small_rig
 
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from plantorv.perception.simcheck import Score
+from plantorv.evaluation.simscore import Score
 from plantorv.sim.world import World
 from tests.perception.perception_simworld import perceive_world
 

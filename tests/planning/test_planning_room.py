@@ -10,7 +10,7 @@ import pytest
 from plantorv.errors import PlanningError
 from plantorv.knowledge.facts import build_state
 from plantorv.knowledge.goals import parse_instruction
-from plantorv.knowledge.simscene import load_scene_or_sim
+from plantorv.sim.scene import load_scene_or_sim
 from plantorv.model.plan import Plan
 from plantorv.model.scene import Scene
 from plantorv.model.symbolic import Atom, SymbolicState

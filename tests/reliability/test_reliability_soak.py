@@ -165,7 +165,7 @@ def test_every_soak_sentence_reads_as_its_kind_on_the_worlds_ground_truth() -> N
     """The soak's paraphrases parse (grammar, no LLM) to atoms of their kind on the ground-truth scene."""
     from plantorv.knowledge.facts import build_state
     from plantorv.knowledge.goals import parse_instruction
-    from plantorv.knowledge.simscene import load_scene_or_sim
+    from plantorv.sim.scene import load_scene_or_sim
 
     want = {"matching": {"in"}, "colour-to-tray": {"in"}, "stack": {"on"}, "tower": {"on"}}
     for seed, task in varied_tasks(24):

@@ -111,7 +111,7 @@ def test_hemmed_by_what_cannot_move_is_refused_before_any_motion(tmp_path: Path,
 def test_a_collective_sentence_leaves_a_hemmed_object_out(tmp_path: Path, cli: Callable[..., CliResult]) -> None:
     from plantorv.cli.access import knowledge_of
     from plantorv.knowledge.goals import parse_instruction
-    from plantorv.knowledge.simscene import load_scene_or_sim
+    from plantorv.sim.scene import load_scene_or_sim
 
     world = _world(tmp_path / "world.json", other_side="box")
     state = knowledge_of(load_scene_or_sim(f"sim:file:{world}")).state

@@ -49,8 +49,8 @@ def _tick_peer(n: int) -> float:
 def _sim_run() -> tuple[float, int]:
     from plantorv.execution.runner import execute_plan
     from plantorv.execution.sim_robot import SimRobot
-    from plantorv.sim.scene import scene_from_world
     from plantorv.model.plan import MotionStep
+    from plantorv.sim.scene import scene_from_world
     from plantorv.sim.scenes import load_world
 
     ticks = [0]
@@ -77,8 +77,8 @@ def _place_search() -> tuple[float, float]:
     from plantorv.errors import ExecutionError
     from plantorv.execution.placement import region_spot
     from plantorv.execution.targets import Belief
-    from plantorv.sim.scene import scene_from_world
     from plantorv.model.symbolic import Region, SymbolicState
+    from plantorv.sim.scene import scene_from_world
     from plantorv.sim.scenes import load_world
 
     world = load_world("sim:demo:tower")

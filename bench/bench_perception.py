@@ -106,12 +106,12 @@ def _recall_of_labels(pix: np.ndarray, truth: object, shape: tuple[int, int]) ->
 def run(quick: bool) -> list[Row]:
     import cv2
 
+    from plantorv.evaluation.simscore import render_demo, score
     from plantorv.perception.base import FrameContext
     from plantorv.perception.grounding import ground
     from plantorv.perception.pipeline import make_context, perceive
     from plantorv.perception.registration import register_depth, register_frame
     from plantorv.perception.segmenters.geometric import GeometricSegmenter
-    from plantorv.evaluation.simscore import render_demo, score
     from plantorv.perception.surfaces import surface
     from plantorv.perception.table import fit_table
     from plantorv.sim.scenes import demo_names

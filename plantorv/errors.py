@@ -117,7 +117,7 @@ class RobotError(ExecutionError):
 
 
 class RobotNotConnectedError(RobotError):
-    """A robot command was issued before ``connect()``."""
+    """A robot command was issued before ``setup()``."""
 
 
 class SafetyError(ExecutionError):

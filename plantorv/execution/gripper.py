@@ -53,7 +53,7 @@ class RobotiqGripper:
         self._lock = threading.Lock()
         self._requested: int | None = None
 
-    def connect(self) -> None:
+    def setup(self) -> None:
         try:
             self._sock = socket.create_connection((self.host, self.port), timeout=self.timeout_s)
         except OSError as exc:
@@ -104,7 +104,7 @@ class RobotiqGripper:
             raise RobotError(f"gripper answered {answer!r} to GET {var}") from exc
 
     def activate(self, timeout_s: float = 5.0) -> None:
-        """Reset and activate unless already active (blocking: call from ``connect``, not a tick)."""
+        """Reset and activate unless already active (blocking: call from ``setup``, not a tick)."""
         if self.get("STA") == STA_ACTIVE:
             return
         self.set(ACT=0)

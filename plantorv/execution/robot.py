@@ -11,6 +11,7 @@ import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
+from plantorv.backend import Backend
 from plantorv.errors import RobotError, RobotNotConnectedError, SafetyError
 from plantorv.execution.poses import TcpPose
 from plantorv.execution.safety import SafetyLimits
@@ -37,8 +38,9 @@ class GripperState:
     fault: str | None = None
 
 
-class Robot(ABC):
-    """One arm with a parallel gripper. Construct, then :meth:`connect`; :meth:`close` in ``finally``."""
+class Robot(Backend, ABC):
+    """One arm with a parallel gripper. Construct, then :meth:`setup` (connects); :meth:`close` in
+    ``finally``, or ``with robot:`` (which also stops the arm when the block raises)."""
 
     name = "robot"
     simulated = False  # True when clock()/advance() are simulated time (sim, mock)
@@ -48,11 +50,13 @@ class Robot(ABC):
         # Poses in and out of the public methods are in the plan's frame (the first arm's base); a
         # second arm standing elsewhere converts them to its own base frame, where its limits apply.
         self.T_world_base = T_world_base
+        super().__init__()
         self.commands: list[str] = []  # every command that reached the backend, in order
         self._connected = False
 
     # -- lifecycle ----------------------------------------------------------------------------------
-    def connect(self) -> None:
+    def setup(self) -> None:
+        """Connect (the backend's ``_connect``); once."""
         if not self._connected:
             self._connect()
             self._connected = True
@@ -63,7 +67,7 @@ class Robot(ABC):
             self._close()
 
     def __enter__(self) -> Robot:
-        self.connect()
+        self.setup()
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -79,7 +83,7 @@ class Robot(ABC):
 
     def _require(self) -> None:
         if not self._connected:
-            raise RobotNotConnectedError(f"{self.name}: call connect() before sending commands")
+            raise RobotNotConnectedError(f"{self.name}: call setup() before sending commands")
 
     # -- public, validated commands -------------------------------------------------------------------
     def move_l(self, pose: TcpPose, speed: float, accel: float) -> None:

@@ -116,7 +116,7 @@ def execute_plan(
     """Execute ``plan`` on connected robot(s); never raises for a failed action (see the report)."""
     robots = _robots(plan, robot)
     for r in robots.values():
-        r.connect()
+        r.setup()
     belief = Belief.from_scene(scene, plan.symbols, plan.state) if scene is not None else None
     if belief is not None:
         belief.tray_arrivals, belief.stack_arrivals = tray_arrivals(plan), stack_arrivals(plan)

@@ -177,7 +177,7 @@ class UR3Robot(Robot):
                     raise RobotError("the rtde_control script is not running on the controller; select Remote Control on the pendant")
                 self.ctrl.setTcp([0.0, 0.0, self.tcp_offset_m, 0.0, 0.0, 0.0])
             self.gripper = RobotiqGripper(self.host, self.gripper_port, timeout_s=min(self.connect_timeout_s, 2.0))
-            self.gripper.connect()
+            self.gripper.setup()
             self.gripper.activate(timeout_s=self.connect_timeout_s)
         except BaseException:
             self._close()

@@ -189,7 +189,7 @@ class LLMGoalParser:
                               backoff_max_s=o.backoff_max_s, retry_after_cap_s=o.retry_after_cap_s),
             secrets=(key,) if key else (), sleep=self._sleep,
             hint=f"check --endpoint (or {ENV_ENDPOINT}) and that the LLM server is running")
-        client.open()
+        client.setup()
         self._client = client
 
     def close(self) -> None:

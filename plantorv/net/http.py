@@ -104,7 +104,7 @@ class HttpJsonClient:
     _lock: threading.Lock = field(default_factory=threading.Lock, init=False, repr=False)
     requests_sent: int = field(default=0, init=False)
 
-    def open(self) -> None:
+    def setup(self) -> None:
         if self._client is None:
             self._client = httpx.Client(
                 base_url=self.base_url.rstrip("/"),

@@ -40,7 +40,7 @@ def _mock_observations(n: int = 10) -> tuple[list[TcpPose], list[np.ndarray]]:
     rng = np.random.default_rng(3)
     robot = MockRobot()
     poses, images = [], []
-    robot.connect()
+    robot.setup()
     try:
         for _ in range(n):
             p = TcpPose.top_down(0.28 + rng.uniform(-0.08, 0.08), rng.uniform(-0.12, 0.12), 0.12 + rng.uniform(0, 0.1), rng.uniform(-0.8, 0.8))

@@ -32,7 +32,7 @@ def _run_to(robot: SimRobot, pose: TcpPose) -> None:
 
 def test_sim_movel_keeps_the_tcp_on_the_straight_line() -> None:
     robot = SimRobot()
-    robot.connect()
+    robot.setup()
     _run_to(robot, TcpPose.top_down(0.279, 0.236, 0.16, 0.3))
     start = robot.tcp_pose()
     target = TcpPose.top_down(0.089, -0.277, 0.16, -1.0)  # the soak traverse that swung into a bottle
@@ -67,7 +67,7 @@ def test_sim_refuses_a_line_that_leaves_the_reachable_space_before_moving() -> N
     # fold the tool down. The safety layer's path check would refuse it first: switch that off to reach
     # the sim's own check, which solves the whole line before anything moves.
     robot = SimRobot(limits=SafetyLimits(reach_min_m=0.0))
-    robot.connect()
+    robot.setup()
     _run_to(robot, TcpPose.top_down(0.05, 0.30, 0.16))
     before = robot.tcp_pose().position_m
     with pytest.raises(SafetyError, match=r"straight line there (leaves the UR3's reachable space|crosses a singularity)"):
@@ -113,7 +113,7 @@ def test_traverse_past_a_tall_bottle_off_the_line_no_longer_hits_it() -> None:
 
 
 def _across_the_base(robot: Robot) -> TcpPose:
-    robot.connect()
+    robot.setup()
     assert robot.tcp_pose().position_m[:2] == pytest.approx((0.25, 0.0), abs=1e-3)
     return TcpPose.top_down(-0.20, 0.10, 0.16)  # valid itself; the line from (0.25, 0) passes 0.054 m from the axis
 

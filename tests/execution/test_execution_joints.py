@@ -28,7 +28,7 @@ def test_joint_positions_follow_the_tool(kind: str) -> None:
         robot.joint_positions()
     try:
         report = execute_plan(sort_plan(w), scene_from_world(w), robot, speed=0.25)  # type: ignore[arg-type]
-        robot.connect()  # execute_plan closes what it opened; read the end state on a fresh connection
+        robot.setup()  # execute_plan closes what it opened; read the end state on a fresh connection
         q = robot.joint_positions()
         tcp = robot.tcp_pose().transform().matrix()
     finally:

@@ -63,7 +63,7 @@ def test_gripper_protocol_lines() -> None:
     server = FakeGripperServer(ctl).start()
     try:
         g = RobotiqGripper("127.0.0.1", server.port, timeout_s=1.0)
-        g.connect()
+        g.setup()
         g.activate(timeout_s=1.0)
         g.move(0.0, 0.5, 0.3)
         assert g.state().moving
@@ -106,7 +106,7 @@ def test_refused_connection_fails_fast_and_clearly() -> None:
     robot = MockRobot("refused")
     t0 = time.monotonic()
     with pytest.raises(RobotError, match="Connection refused"):
-        robot.connect()
+        robot.setup()
     assert time.monotonic() - t0 < 2.0
     assert not robot.connected and robot.controller.calls == []
 
@@ -115,7 +115,7 @@ def test_silent_port_is_bounded() -> None:
     robot = MockRobot("silent", connect_timeout_s=0.3)
     t0 = time.monotonic()
     with pytest.raises(RobotError, match="did not answer within 0.3 s"):
-        robot.connect()
+        robot.setup()
     assert time.monotonic() - t0 < 2.0
     assert not robot.connected
 
@@ -134,7 +134,7 @@ def test_real_ur_rtde_against_a_silent_listener_is_bounded() -> None:
         robot = UR3Robot(host, connect_timeout_s=0.5)
         t0 = time.monotonic()
         with pytest.raises(RobotError, match="did not answer"):
-            robot.connect()
+            robot.setup()
         assert time.monotonic() - t0 < 3.0
     finally:
         listener.close()
@@ -144,7 +144,7 @@ def test_real_ur_rtde_closed_port_is_refused_fast() -> None:
     pytest.importorskip("rtde_receive")
     robot = UR3Robot("127.0.0.31", connect_timeout_s=0.5)
     with pytest.raises(RobotError, match="cannot reach 127.0.0.31:30004"):
-        robot.connect()
+        robot.setup()
 
 
 def test_unknown_fault_is_a_config_error() -> None:
@@ -154,7 +154,7 @@ def test_unknown_fault_is_a_config_error() -> None:
 
 def test_a_move_not_yet_running_is_not_taken_as_done() -> None:
     robot = MockRobot()
-    robot.connect()
+    robot.setup()
     try:
         from plantorv.execution.poses import TcpPose
 

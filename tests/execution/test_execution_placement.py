@@ -300,7 +300,7 @@ def test_the_fingers_open_above_the_target_not_beside_a_bottle_at_the_start() ->
     # finger into it (protective stop before the first move).
     w = World(name="bottle-at-home")
     probe = SimRobot(World(name="probe"))
-    probe.connect()
+    probe.setup()
     start = probe.tcp_pose().position_m
     probe.close()
     robot = SimRobot(w)

@@ -144,7 +144,7 @@ def test_object_wider_than_the_gripper_is_refused() -> None:
 def test_no_pose_outside_the_limits_reaches_a_backend(x: float, y: float, z: float, tilt: float, yaw: float) -> None:
     limits = SafetyLimits()
     arm = FakeArm.make()
-    arm.connect()
+    arm.setup()
     r = rotvec_to_matrix(np.array([0, 0, yaw])) @ np.diag([1.0, -1.0, -1.0]) @ rotvec_to_matrix(np.array([tilt, 0, 0]))
     pose = TcpPose.from_transform(__import__("plantorv.model.transform", fromlist=["Transform"]).Transform.from_rt(r, np.array([x, y, z])))
     inside = (all(lo <= v <= hi for v, lo, hi in zip((x, y, z), limits.workspace_min_m, limits.workspace_max_m, strict=True))
@@ -166,7 +166,7 @@ def test_no_pose_outside_the_limits_reaches_a_backend(x: float, y: float, z: flo
 
 def test_speed_is_clamped_and_bad_speeds_refused() -> None:
     arm = FakeArm.make()
-    arm.connect()
+    arm.setup()
     arm.move_l(TcpPose.top_down(0.3, 0, 0.2), 5.0, 50.0)
     assert "v=0.250 a=1.200" in arm.commands[-1]
     for bad in (0.0, -1.0, float("nan")):

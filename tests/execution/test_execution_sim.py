@@ -64,8 +64,8 @@ def test_planner_to_sim_end_to_end() -> None:
     try:
         from plantorv.knowledge.facts import build_state
         from plantorv.knowledge.goals import parse_instruction
-        from plantorv.sim.scene import scene_from_world as gt_scene
         from plantorv.planning.solve import plan_goal
+        from plantorv.sim.scene import scene_from_world as gt_scene
     except ImportError as exc:  # another layer not installed in this checkout
         pytest.skip(str(exc))
     w = load_world("sim:demo:tower")
@@ -93,7 +93,7 @@ def test_grasp_misses_when_the_object_moved_after_the_photo() -> None:
 
 def test_unreachable_pose_is_refused_by_inverse_kinematics() -> None:
     robot = SimRobot()
-    robot.connect()
+    robot.setup()
     with pytest.raises(SafetyError, match="no inverse-kinematics solution"):
         robot.move_l(TcpPose.top_down(0.49, 0.0, 0.30), 0.1, 0.5)  # inside the box, beyond the arm
     assert robot.motion_done()
@@ -101,7 +101,7 @@ def test_unreachable_pose_is_refused_by_inverse_kinematics() -> None:
 
 def test_joint_space_motion_advances_with_the_simulated_clock() -> None:
     robot = SimRobot()
-    robot.connect()
+    robot.setup()
     target = TcpPose.top_down(0.30, 0.10, 0.10, 0.2)
     robot.move_l(target, 0.1, 0.5)
     assert not robot.motion_done()

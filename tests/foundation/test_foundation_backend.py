@@ -18,3 +18,51 @@ def test_the_embedded_default_of_each_kind_has_the_one_lifecycle(kind: str) -> N
     with cls() as backend:
         backend.setup()  # idempotent
     backend.close()
+
+
+def test_robots_share_the_lifecycle_and_stop_when_a_with_block_raises() -> None:
+    """Robots are Backends too: setup() connects (once), close() releases, `with` does both and stops the
+    arm when the block raises."""
+    from plantorv.execution.mock import MockRobot
+
+    robot = MockRobot()
+    assert isinstance(robot, Backend) and not robot.connected
+    with pytest.raises(RuntimeError), robot:
+        assert robot.connected
+        robot.setup()  # idempotent: still one connection
+        raise RuntimeError("boom")
+    assert not robot.connected
+    assert robot.commands and robot.commands[-1].startswith("stop")
+    robot.close()  # idempotent
+
+
+def test_no_class_speaks_another_lifecycle_word() -> None:
+    """No public ``connect()`` / ``open()`` methods left beside setup()/close() (the house's one vocabulary)."""
+    import ast
+    from pathlib import Path
+
+    root = Path(registry.__file__).parent
+    offenders = [f"{p.relative_to(root)}:{f.lineno} {c.name}.{f.name}"
+                 for p in root.rglob("*.py") for c in ast.walk(ast.parse(p.read_text(encoding="utf-8")))
+                 if isinstance(c, ast.ClassDef)
+                 for f in c.body if isinstance(f, ast.FunctionDef) and f.name in ("connect", "open", "teardown")]
+    assert not offenders, offenders
+
+
+def test_vlm_annotators_judge_availability_by_the_options_given(monkeypatch: pytest.MonkeyPatch) -> None:
+    """No key in the environment: the public endpoint is unavailable (naming the variable), a local
+    endpoint needs none, and --api-key-env names the variable that is looked at."""
+    from plantorv.perception.base import BackendOptions
+
+    for var in ("OPENAI_API_KEY", "ANTHROPIC_API_KEY", "MY_KEY"):
+        monkeypatch.delenv(var, raising=False)
+    local = BackendOptions(endpoint="http://127.0.0.1:9/v1")
+    for name, var in (("openai", "OPENAI_API_KEY"), ("anthropic", "ANTHROPIC_API_KEY"), ("vlm-only", "OPENAI_API_KEY")):
+        spec = registry.get_spec("annotator", name)
+        assert var in (registry.availability(spec) or ""), name
+        assert registry.availability(spec, local) is None, name
+        named = BackendOptions(endpoint="http://127.0.0.1:9/v1", api_key_env="MY_KEY")
+        assert "MY_KEY" in (registry.availability(spec, named) or ""), name
+        monkeypatch.setenv("MY_KEY", "k")
+        assert registry.availability(spec, named) is None, name
+        monkeypatch.delenv("MY_KEY")

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
+from plantorv.evaluation.simscore import Score, score
 from plantorv.model.frame import RGBDFrame
 from plantorv.model.scene import Scene
 from plantorv.perception.pipeline import perceive
-from plantorv.evaluation.simscore import Score, score
 from plantorv.sim.groundtruth import ground_truth
 from plantorv.sim.render import RenderSettings, render
 from plantorv.sim.rig import default_rig

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from plantorv.perception.pipeline import perceive
 from plantorv.evaluation.simscore import render_demo, score
+from plantorv.perception.pipeline import perceive
 from tests.perception.perception_core_synth import demo_objects, frame_of, small_rig
 
 

@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from plantorv.perception.hollow import HollowConfig, is_hollow, measure_hollow
 from plantorv.evaluation.simscore import Score
+from plantorv.perception.hollow import HollowConfig, is_hollow, measure_hollow
 from plantorv.sim.objects import PALETTE, SimObject
 from plantorv.sim.world import World
 from tests.perception.perception_simworld import perceive_world, tags_by_object

@@ -19,7 +19,7 @@ def client(url: str, sleeps: list[float] | None = None, **kw: object) -> HttpJso
     rec = sleeps if sleeps is not None else []
     c = HttpJsonClient(base_url=url, what="test endpoint", retry=kw.pop("retry", FAST), timeout_s=kw.pop("timeout_s", 1.0),
                        sleep=rec.append, **kw)  # type: ignore[arg-type]
-    c.open()
+    c.setup()
     return c
 
 

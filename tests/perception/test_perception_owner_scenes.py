@@ -9,12 +9,12 @@ import math
 import numpy as np
 import pytest
 
+from plantorv.evaluation.simscore import Score, score
 from plantorv.model.frame import RGBDFrame
 from plantorv.model.scene import Scene
 from plantorv.perception.filters import FilterConfig
 from plantorv.perception.pipeline import perceive
 from plantorv.perception.segmenters.geometric import GeometricSegmenter
-from plantorv.evaluation.simscore import Score, score
 from plantorv.sim.dataset import frame_seed
 from plantorv.sim.groundtruth import ground_truth
 from plantorv.sim.render import RenderSettings, render

@@ -10,11 +10,11 @@ import pytest
 from plantorv.errors import PlanningError
 from plantorv.knowledge.facts import build_state
 from plantorv.knowledge.goals import parse_instruction
-from plantorv.sim.scene import load_scene_or_sim
 from plantorv.model.plan import Plan
 from plantorv.model.scene import Scene
 from plantorv.model.symbolic import Atom, SymbolicState
 from plantorv.planning.solve import plan_goal, prepare, write_pddl
+from plantorv.sim.scene import load_scene_or_sim
 from tests.conftest import assert_one_line_error
 from tests.planning import scenes
 

@@ -108,8 +108,8 @@ def test_no_target_outside_the_limits_reaches_a_backend() -> None:
     sim, mock = SimRobot(), MockRobot()
     stats = {"targets": 0, "refused": 0, "sent": 0, "unsafe": 0, "bypass": 0, "crashes": 0}
     with backend_spy() as seen:
-        sim.connect()
-        mock.connect()
+        sim.setup()
+        mock.setup()
         try:
             @settings(max_examples=N_TARGETS, deadline=None, database=None,
                       suppress_health_check=list(HealthCheck))
@@ -227,7 +227,7 @@ def test_no_backend_overrides_the_public_validated_methods() -> None:
     backends = [c for c in subclasses(Robot) if c.__module__.startswith("plantorv.")]
     assert {SimRobot, UR3Robot, MockRobot} <= set(backends)
     for cls in backends:
-        for name in ("move_l", "gripper_move", "stop", "motion_done", "connect"):
+        for name in ("move_l", "gripper_move", "stop", "motion_done", "setup"):
             assert getattr(cls, name) is getattr(Robot, name), f"{cls.__name__} overrides {name}"
     FIGURES.add("workspace/bypass", cases=len(backends), passed=len(backends))
 

@@ -165,7 +165,7 @@ class ConceptHttpSegmenter:
             retry=self.vlm_config.retry,
             hint="check --endpoint and that the segmentation server is running",
         )
-        seg.open()
+        seg.setup()
         try:
             seg.get_json("/health")
         except EndpointError:

@@ -42,8 +42,11 @@ class VlmAnnotator(OwnsVlmClient):
         self._client: VlmClient | None = None
 
     @classmethod
-    def check_available(cls) -> str | None:
-        return key_problem(cls.provider, None, None)
+    def check_available(cls, options: BackendOptions | None = None) -> str | None:
+        """No key is needed for a local endpoint; ``--api-key-env`` names the variable to look at."""
+        if options is None:
+            return key_problem(cls.provider, None, None)
+        return key_problem(cls.provider, options.api_key_env, options.endpoint)
 
     def _endpoint_label(self) -> str:
         return f"{self.name} annotator endpoint"

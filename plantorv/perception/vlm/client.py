@@ -153,7 +153,7 @@ class VlmClient:
             secrets=(key,) if key else (),
             hint="check --endpoint and that the VLM server is running",
         )
-        self._http.open()
+        self._http.setup()
 
     def close(self) -> None:
         if self._http is not None:

@@ -41,9 +41,12 @@ class VlmOnlyAnnotator(OwnsVlmClient):
         self._client: VlmClient | None = None
 
     @classmethod
-    def check_available(cls) -> str | None:
-        # Either provider works; ready when one of them has its key (or a local endpoint is given).
-        reasons = [key_problem(p, None, None) for p in ("openai", "anthropic")]
+    def check_available(cls, options: BackendOptions | None = None) -> str | None:
+        # The provider the options name, else either: ready when it has its key (or a local endpoint is given).
+        if options is not None and options.extra.get("provider") in ("openai", "anthropic"):
+            return key_problem(options.extra["provider"], options.api_key_env, options.endpoint)
+        env, url = (options.api_key_env, options.endpoint) if options is not None else (None, None)
+        reasons = [key_problem(p, env, url) for p in ("openai", "anthropic")]
         return None if any(r is None for r in reasons) else reasons[0]
 
     def _endpoint_label(self) -> str:

@@ -96,7 +96,7 @@ def check_capacity(scene: Scene, state: SymbolicState, goal: Sequence[Atom]) -> 
         raise GoalError(
             f"the {by_sym[tray_sym].tag or tray_sym} holds {len(got)} of these {len(entering)} objects "
             f"({', '.join(sorted(entering))}) with room for the gripper's fingers"
-            f"{' beside what stays in it' if staying else ''}; {', '.join(left)} would not fit — "
+            f"{' beside what stays in it (' + ', '.join(sorted(staying)) + ')' if staying else ''}; {', '.join(left)} would not fit — "
             "name another tray for them, or clear it first"
         )
 

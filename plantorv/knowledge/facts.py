@@ -271,12 +271,12 @@ def _room_candidates(objs: list[ObjectFacts], graspable: set[str]) -> list[tuple
 def _rooms(objs: list[ObjectFacts], footprint: tuple[float, float], consts: Mapping[str, int],
            candidates: list[tuple[ObjectFacts, tuple[float, float], float | None]],
            sizes: dict[str, tuple[float, float]]) -> dict[str, bool]:
-    """tray → whether its floor has a free spot (and finger room) for one more object, given what is in it.
-
-    A tray whose turn is unknown: for ``footprint``, the scene's typical object. A turned one: for each of
-    the largest objects not in it that fit it when empty (an object that never fits does not make it full),
-    so that room(T) holds only when execution can put any of them there (``sizes`` gets the deciding one).
-    """
+    """tray → whether its floor has a free spot (and finger room) for one more object, given what is in it:
+    execution's own tray search (:func:`plantorv.geometry.placing.tray_search`) for each of the largest
+    objects not in it that fit it when empty (an object that never fits does not make it full), so that
+    room(T) holds only when execution can put any of them there (``sizes`` gets the deciding one); for
+    ``footprint``, the scene's typical object, when none of them fits. A tray whose turn is unknown is
+    searched on the floor it has under either reading of its box (:func:`spots.unturned_tray`)."""
     boxed = [(o, c, e) for o in objs if (c := o.center_mm) is not None and (e := o.size_mm) is not None]
     trays = sorted(((o, c, e) for o, c, e in boxed if o.type == "tray"), key=lambda t: t[0].symbol)
     if not trays:
@@ -287,80 +287,87 @@ def _rooms(objs: list[ObjectFacts], footprint: tuple[float, float], consts: Mapp
     for i, (_, c, e) in enumerate(movers):
         for key in _cells(c, e):
             cells.setdefault(key, []).append(i)
-    max_grip = (consts["gripper_open_mm"] - consts["grip_margin_mm"]) / 1000.0
-    out: dict[str, bool] = {}
-    for t, tc, te in trays:
-        if t.obj.footprint_m is not None and t.obj.footprint_yaw_rad is not None and t.obj.position_base_m is not None:
-            out[t.symbol] = _room_turned(t, [(o, c, e) for o, c, e in trays if o is not t], movers, cells, candidates,
-                                         footprint, sizes)
-            continue
-        rim = tc[2] + te[2] / 2.0
-        near = sorted({i for key in _cells(tc, te) for i in cells.get(key, ())})
-        boxes = [spots.Box(c[0] / 1000.0, c[1] / 1000.0, e[0] / 1000.0, e[1] / 1000.0)
-                 for c, e in ((movers[i][1], movers[i][2]) for i in near)
-                 if 2 * abs(c[0] - tc[0]) < e[0] + te[0] and 2 * abs(c[1] - tc[1]) < e[1] + te[1]
-                 and c[2] - e[2] / 2.0 < rim + consts["z_tol_mm"]]  # over the tray's box, not above its rim
-        floor = spots.tray_floor((tc[0] / 1000.0, tc[1] / 1000.0), (te[0] / 1000.0, te[1] / 1000.0), t.obj.footprint_m)
-        out[t.symbol] = spots.has_room(floor, boxes, footprint, max_grip_m=max_grip)
-    return out
+    return {t.symbol: _room((t, tc, te), [tr for tr in trays if tr[0] is not t], movers, cells, candidates, footprint, sizes)
+            for t, tc, te in trays}
 
 
 ROOM_NEAR_MM = 60  # objects this close to a tray's box can touch the fingers over its rim
 
-
-def _solid(o: SceneObject, kind: str) -> tuple[placing.Box, tuple[float, float, float, float]] | None:
-    """An object's outline and top height (base frame), and its box (x0, y0, x1, y1)."""
-    solid = spots.object_solid(o, kind)
-    if solid is None or o.position_base_m is None or o.size_m is None:
-        return None
-    (x, y, _), (sx, sy, _) = o.position_base_m, o.size_m
-    return solid, (x - sx / 2.0, y - sy / 2.0, x + sx / 2.0, y + sy / 2.0)
+Boxed = tuple[ObjectFacts, tuple[int, int, int], tuple[int, int, int]]
 
 
-def _room_turned(t: ObjectFacts, other_trays: list[tuple[ObjectFacts, tuple[int, int, int], tuple[int, int, int]]],
-                 movers: list[tuple[ObjectFacts, tuple[int, int, int], tuple[int, int, int]]],
-                 cells: Mapping[tuple[int, int], list[int]],
-                 candidates: list[tuple[ObjectFacts, tuple[float, float], float | None]],
-                 footprint: tuple[float, float], sizes: dict[str, tuple[float, float]]) -> bool:
-    """Execution's tray search (plantorv.geometry.placing) on the scene's base-frame outlines."""
-    o = t.obj
-    assert o.position_base_m is not None and o.footprint_m is not None and o.footprint_yaw_rad is not None
-    (x, y, z), h = o.position_base_m, (o.size_m[2] if o.size_m is not None else 0.0)
-    tray = placing.Tray(x, y, max(o.footprint_m), min(o.footprint_m), o.footprint_yaw_rad)
-    floor_z = z - h / 2.0 + placing.TRAY_WALL_M
-    walls = spots.tray_obstacles(tray, floor_z, z + h / 2.0)
+def _tray_geometry(t: Boxed) -> tuple[placing.Tray, float, float]:
+    """A tray's outline (work frame, metres), floor and rim heights: its turned footprint when perception
+    measured the turn, else the floor it has under either reading of its box."""
+    o, c, e = t
+    x, y, z, h = _metres(t)
+    if o.obj.footprint_m is not None and o.obj.footprint_yaw_rad is not None and o.obj.position_base_m is not None:
+        tray = placing.Tray(x, y, max(o.obj.footprint_m), min(o.obj.footprint_m), o.obj.footprint_yaw_rad)
+    else:
+        box = (o.obj.size_m[0], o.obj.size_m[1]) if _in_base(o) and o.obj.size_m is not None else (e[0] / 1000.0, e[1] / 1000.0)
+        tray = spots.unturned_tray((x, y), box, o.obj.footprint_m)
+    return tray, z - h / 2.0 + placing.TRAY_WALL_M, z + h / 2.0
+
+
+def _solid(t: Boxed) -> tuple[placing.Box, tuple[float, float, float, float]]:
+    """An object's outline and top height (work frame), and its box (x0, y0, x1, y1)."""
+    o = t[0]
+    x, y, z, h = _metres(t)
+    sx, sy = (o.obj.size_m[0], o.obj.size_m[1]) if _in_base(o) and o.obj.size_m is not None else (t[2][0] / 1000.0, t[2][1] / 1000.0)
+    yaw = o.obj.footprint_yaw_rad if _in_base(o) else None  # a turn is a base-frame one
+    outline = spots.object_outline((x, y), (sx, sy), o.obj.footprint_m, yaw, o.type == "cylinder")
+    return placing.Box(outline, z + h / 2.0), (x - sx / 2.0, y - sy / 2.0, x + sx / 2.0, y + sy / 2.0)
+
+
+def _in_base(o: ObjectFacts) -> bool:
+    return o.obj.position_base_m is not None and o.obj.size_m is not None
+
+
+def _metres(t: Boxed) -> tuple[float, float, float, float]:
+    """Centre (x, y, z) and height in metres: the base-frame position when the scene has one (the work frame
+    is the base frame then), else the work-frame box."""
+    o, c, e = t
+    if _in_base(o):
+        assert o.obj.position_base_m is not None and o.obj.size_m is not None
+        (x, y, z), h = o.obj.position_base_m, o.obj.size_m[2]
+        return float(x), float(y), float(z), float(h)
+    return c[0] / 1000.0, c[1] / 1000.0, c[2] / 1000.0, e[2] / 1000.0
+
+
+def _room(t: Boxed, other_trays: list[Boxed], movers: list[Boxed], cells: Mapping[tuple[int, int], list[int]],
+          candidates: list[tuple[ObjectFacts, tuple[float, float], float | None]],
+          footprint: tuple[float, float], sizes: dict[str, tuple[float, float]]) -> bool:
+    """Execution's tray search (plantorv.geometry.placing) on the scene's outlines, for one tray."""
+    tray, floor_z, rim_z = _tray_geometry(t)
+    walls = spots.tray_obstacles(tray, floor_z, rim_z)
     obs: list[placing.Box] = list(walls)
-    reach = max(o.footprint_m) / 2.0 + ROOM_NEAR_MM / 1000.0
+    x, y = tray.cx, tray.cy
+    reach = max(tray.length_m, t[2][0] / 1000.0, t[2][1] / 1000.0) / 2.0 + ROOM_NEAR_MM / 1000.0
 
     def near(box: tuple[float, float, float, float]) -> bool:
         return box[0] < x + reach and box[2] > x - reach and box[1] < y + reach and box[3] > y - reach
 
-    span = int(2000 * reach) + 1  # the work frame is the base frame here (the tray has a base position)
+    span = int(2000 * reach) + 1
     idx = sorted({i for key in _cells((_mm(x), _mm(y), 0), (span, span, 0)) for i in cells.get(key, ())})
     for i in idx:
-        s = _solid(movers[i][0].obj, movers[i][0].type)
-        if s is not None and near(s[1]):
-            obs.append(s[0])
-    for ot, _, _ in other_trays:  # a neighbouring tray's walls, for fingers reaching over the rim
-        oo = ot.obj
-        if oo.position_base_m is None or oo.footprint_m is None or oo.footprint_yaw_rad is None or oo.size_m is None:
-            continue
-        s = _solid(oo, "tray")
-        if s is not None and near(s[1]):
-            (ox, oy, oz), oh = oo.position_base_m, oo.size_m[2]
-            other = placing.Tray(ox, oy, max(oo.footprint_m), min(oo.footprint_m), oo.footprint_yaw_rad)
-            obs.extend(spots.tray_obstacles(other, oz - oh / 2.0 + placing.TRAY_WALL_M, oz + oh / 2.0))
+        solid, box = _solid(movers[i])
+        if near(box):
+            obs.append(solid)
+    for other in other_trays:  # a neighbouring tray's walls, for fingers reaching over the rim
+        if near(_solid(other)[1]):
+            ot, oz, orim = _tray_geometry(other)
+            obs.extend(spots.tray_obstacles(ot, oz, orim))
     outline = Footprint(x, y, tray.length_m / 2.0, tray.width_m / 2.0, tray.yaw_rad, False)
     seen: set[tuple[tuple[float, float], float | None]] = set()
     tried = 0
     for c, fp, height in candidates:
-        pos = c.obj.position_base_m
+        pos = _metres((c, c.center_mm, c.size_mm)) if c.center_mm is not None and c.size_mm is not None else None
         if (fp, height) in seen or (pos is not None and outline.contains_point(pos[0], pos[1])):
             continue  # already measured, or already in this tray
         seen.add((fp, height))
         if not spots.room_in_tray(tray, floor_z, walls, fp, height):
             continue  # never fits this tray, even empty
-        sizes[t.symbol] = fp
+        sizes[t[0].symbol] = fp
         if not spots.room_in_tray(tray, floor_z, obs, fp, height):
             return False
         tried += 1

@@ -2,10 +2,13 @@
 
 Lets ``plantorv facts sim:demo:tower`` and the closed loop reason about the sim's exact geometry:
 each object's box is its axis-aligned bounding box in the base frame (so a rotated block's box is
-a little larger than the block, as a perceived box would be).
+a little larger than the block, as a perceived box would be), its footprint and the yaw of its long
+side those of the world, as perception measures them.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -50,12 +53,21 @@ def scene_from_world(world: World, source: str = "", rig: RGBDRig | None = None)
             position_base_m=(float(center[0]), float(center[1]), float(center[2])),
             size_m=(float(size[0]), float(size[1]), float(size[2])), confidence=1.0,
             footprint_m=(max(o.size_m[0], o.size_m[1]), min(o.size_m[0], o.size_m[1])),
+            footprint_yaw_rad=_long_side_yaw(o.yaw, o.size_m, o.shape == "cylinder"),
         ))
     return Scene(
         image_size=ImageSize(width=cam.width, height=cam.height), rig=rig, objects=tuple(objs),
         provenance=Provenance(source=source or f"sim:{world.name}", depth_method="ground-truth",
                               labels=tuple(world.labels)),
     )
+
+
+def _long_side_yaw(yaw: float, size: tuple[float, float, float], round_: bool) -> float:
+    """The yaw of the footprint's long side in (-π, π], as perception reports it (0 for a cylinder)."""
+    if round_:
+        return 0.0
+    y = yaw if size[0] >= size[1] else yaw + math.pi / 2.0
+    return math.atan2(math.sin(y), math.cos(y))
 
 
 def load_scene_or_sim(arg: str) -> Scene:

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
+    from plantorv.model.scene import Scene
     from plantorv.model.symbolic import SymbolicState
 
 HERE = Path(__file__).parent
@@ -214,3 +215,15 @@ def write_all() -> list[Path]:
 if __name__ == "__main__":
     for p in write_all():
         sys.stdout.write(f"{p}\n")
+
+
+def full_trays_scene() -> Scene:
+    """The trays demo with a wider blue block (60 mm) in the middle of the red tray: no spot is left there
+    for another 40 mm block and the fingers, by execution's own tray search."""
+    from plantorv.sim.scene import scene_from_world
+    from plantorv.sim.scenes import demo_world, make_object
+
+    w = demo_world("trays")
+    w.remove(next(o.id for o in w.placed if o.support == "red_tray"))
+    w.add(make_object(w, "Blue block", "block", "blue", (0.06, 0.06, 0.04), oid="blue_block_2"), 0.31, 0.21, math.radians(8))
+    return scene_from_world(w, "sim:demo:trays")

@@ -8,70 +8,66 @@ import math
 import pytest
 
 from plantorv.errors import GoalError
+from plantorv.geometry import placing
+from plantorv.geometry.footprint import Footprint
+from plantorv.geometry.placing import TRAY_WALL_M
 from plantorv.io.scenefile import load_scene, scene_from_dict
 from plantorv.knowledge import spots
 from plantorv.knowledge.facts import build_kb, build_state
 from plantorv.knowledge.goals import parse_instruction
 from plantorv.model.symbolic import ROOM_KNOWN, Atom
-from tests.knowledge.knowledge_catalogue import SCENES
+from tests.knowledge.knowledge_catalogue import SCENES, full_trays_scene
 
-TRAY = ((0.30, 0.20), (0.16, 0.12))  # centre, axis-aligned 16 x 12 cm: a 15 x 11 cm floor
+TRAY = ((0.30, 0.20), (0.16, 0.12))  # centre, 16 x 12 cm: a 15 x 11 cm floor
 BLOCK = (0.04, 0.04)
+H = 0.04
 
 
-def _floor(yaw_deg: float = 0.0) -> spots.Floor:
+def _tray(yaw_deg: float = 0.0) -> placing.Tray:
+    """The tray turned by ``yaw_deg`` as a box-only scene gives it: searched on the floor of both readings."""
     (cx, cy), (L, W) = TRAY  # noqa: N806
-    c, s = math.cos(math.radians(yaw_deg)), math.sin(math.radians(yaw_deg))
-    return spots.tray_floor((cx, cy), (L * c + W * s, L * s + W * c), (L, W))
+    c, s = abs(math.cos(math.radians(yaw_deg))), abs(math.sin(math.radians(yaw_deg)))
+    return spots.unturned_tray((cx, cy), (L * c + W * s, L * s + W * c), (L, W))
 
 
-def _block_at(x: float, y: float, side: float = 0.04) -> spots.Box:
-    return spots.Box(x, y, side, side)
+def _room(tray: placing.Tray, blocks: list[tuple[float, float, float]], footprint: tuple[float, float] = BLOCK) -> bool:
+    walls = spots.tray_obstacles(tray, 0.0, 0.04)
+    obs = walls + [placing.Box(Footprint(x, y, side / 2, side / 2, 0.0, False), H) for x, y, side in blocks]
+    return spots.room_in_tray(tray, 0.0, obs, footprint, H)
 
 
-def test_clearance_covers_every_grip_of_a_square_block_but_only_the_short_grip_of_a_long_one() -> None:
-    # 40 mm + 2 x (5 travel + 10 finger + 5 margin) on both axes: the executor may grip either pair of faces
-    assert spots.clearance(BLOCK) == pytest.approx((0.08, 0.08))
-    # a 100 x 55 mm charger can only be gripped across its 55 mm side: fingers along its long faces
-    assert spots.clearance((0.10, 0.055)) == pytest.approx((0.11, 0.095))
+def test_an_unturned_tray_keeps_its_whole_floor_and_a_turned_one_what_both_readings_share() -> None:
+    t = _tray()
+    assert (t.length_m, t.width_m, t.yaw_rad) == pytest.approx((0.16, 0.12, 0.0))
+    t8 = _tray(8.0)  # the +8° and -8° readings share less floor than either
+    assert t8.length_m < 0.16 and t8.width_m < 0.12 and t8.length_m * t8.width_m > 0.5 * 0.16 * 0.12
+    (cx, cy), (L, W) = TRAY  # noqa: N806
+    a, b = L / 2 - TRAY_WALL_M, W / 2 - TRAY_WALL_M
+    u, v = t8.length_m / 2 - TRAY_WALL_M, t8.width_m / 2 - TRAY_WALL_M
+    for sign in (1, -1):  # the searched floor's corners lie on the real floor under either reading
+        c, s = math.cos(math.radians(8 * sign)), math.sin(math.radians(8 * sign))
+        for du, dv in ((u, v), (u, -v), (-u, v), (-u, -v)):
+            assert abs(du * c + dv * s) <= a + 1e-6 and abs(-du * s + dv * c) <= b + 1e-6
+    long_along_y = spots.unturned_tray((0.0, 0.0), (0.12, 0.20))  # no footprint: the box is the outline
+    assert long_along_y.yaw_rad == pytest.approx(math.pi / 2) and long_along_y.length_m == pytest.approx(0.20)
 
 
-def test_empty_tray_has_room() -> None:
-    found = spots.free_spots(_floor(), [], BLOCK)
-    assert found and spots.has_room(_floor(), [], BLOCK)
-    for sp in found:  # every spot keeps the object and the fingers on the floor
-        assert abs(sp.x - 0.30) + 0.04 <= 0.075 + 1e-9 and abs(sp.y - 0.20) + 0.04 <= 0.055 + 1e-9
+def test_empty_tray_has_room_a_centred_block_leaves_none_one_pushed_aside_leaves_some() -> None:
+    assert _room(_tray(), [])
+    assert not _room(_tray(), [(0.30, 0.20, 0.06)])  # 45 mm either side of a 60 mm block: no 40 mm block fits
+    assert _room(_tray(), [(0.30 - 0.075 + 0.03, 0.20, 0.06)])  # pushed to the -x wall: room at the +x end
 
 
-def test_block_at_the_centre_leaves_no_room() -> None:
-    assert not spots.has_room(_floor(), [_block_at(0.30, 0.20)], BLOCK)
-    assert not spots.has_room(_floor(), [_block_at(0.30, 0.20, 0.045)], (0.045, 0.045))
+def test_small_tray_has_no_room_even_empty_and_45_degrees_unknown_leaves_too_little() -> None:
+    assert not _room(spots.unturned_tray((0.0, 0.0), (0.07, 0.07)), [])  # a 60 mm floor: block and fingers do not fit
+    assert _room(_tray(8.0), [])
+    assert not _room(_tray(45.0), [])  # at 45° the two readings share too little floor
 
 
-def test_block_pushed_to_one_end_leaves_room_at_the_other() -> None:
-    pushed = _block_at(0.30 - 0.075 + 0.02, 0.20)  # touching the inner wall at the -x end
-    found = spots.free_spots(_floor(), [pushed], BLOCK)
-    assert found and all(sp.x - 0.04 >= pushed.cx + 0.02 - 1e-9 for sp in found)
-    assert spots.free_spots(_floor(), [pushed], BLOCK) == found  # deterministic, in x-then-y order
-    assert [(s.x, s.y) for s in found] == sorted((s.x, s.y) for s in found)
-
-
-def test_small_tray_has_no_room_even_empty_and_a_long_object_may_turn() -> None:
-    small = spots.tray_floor((0.0, 0.0), (0.085, 0.085))  # a 75 mm floor: the 80 mm square does not fit
-    assert not spots.has_room(small, [], BLOCK)
-    long_tray = spots.tray_floor((0.0, 0.0), (0.12, 0.20))  # long side along y
-    found = spots.free_spots(long_tray, [], (0.10, 0.055))
-    assert found and all(not s.long_along_x for s in found)
-
-
-def test_turned_tray_is_read_both_ways() -> None:
-    f = _floor(8.0)
-    assert math.degrees(f.yaw_rad) == pytest.approx(8.0, abs=0.5)
-    assert f.half_long == pytest.approx(0.075) and f.half_short == pytest.approx(0.055)
-    # the +8° and -8° readings share the same box, so only spots inside both count: fewer than unturned
-    assert 0 < len(spots.free_spots(f, [], BLOCK)) < len(spots.free_spots(_floor(), [], BLOCK))
-    # at 45° the two readings overlap too little for an 80 mm square
-    assert not spots.has_room(_floor(45.0), [], BLOCK)
+def test_the_yaw_from_a_box_is_the_turn_that_explains_it() -> None:
+    for deg in (0.0, 8.0, 30.0, 57.0, 90.0):
+        c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+        assert math.degrees(spots.yaw_from_box(0.16, 0.12, 0.16 * c + 0.12 * s, 0.16 * s + 0.12 * c)) == pytest.approx(deg, abs=0.5)
 
 
 def test_typical_footprint_is_the_lower_median() -> None:
@@ -80,10 +76,8 @@ def test_typical_footprint_is_the_lower_median() -> None:
     assert spots.typical_footprint([]) is None
 
 
-def test_trays_demo_red_tray_is_full_the_others_have_room() -> None:
-    from plantorv.sim.scene import load_scene_or_sim
-
-    kb = build_kb(load_scene_or_sim("sim:demo:trays"))
+def test_a_wide_block_in_the_red_tray_fills_it_the_others_have_room() -> None:
+    kb = build_kb(full_trays_scene())
     assert kb.rooms == {"blue_tray": True, "green_tray": True, "red_tray": False}
     rooms = {a.args[0] for a in kb.state.atoms if a.predicate == "room"}
     assert rooms == {"blue_tray", "green_tray"}
@@ -133,27 +127,32 @@ def test_matching_collective_leaves_out_an_ungraspable_object_that_has_a_tray() 
     assert "blue_block_2 left out: not graspable (its depth is uncertain)" in goal.notes
 
 
-def test_explain_and_facts_say_which_tray_is_full(cli) -> None:  # type: ignore[no-untyped-def]
-    r = cli("explain", "sim:demo:trays", "put blocks in matching trays")
+def test_explain_and_facts_say_which_tray_is_full(cli, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from plantorv.io.scenefile import save_scene
+
+    scene = tmp_path / "scene.json"
+    save_scene(full_trays_scene(), scene)
+    r = cli("explain", scene, "put blocks in matching trays")
     assert r.code == 0, r.err
-    assert "red_tray has no free spot for a 40x40 mm object and the fingers; in it: blue_block_2" in r.out
+    # measured for the largest object that may enter it (the 45 mm green block)
+    assert "red_tray has no free spot for a 45x45 mm object and the fingers; in it: blue_block_2" in r.out
     assert "blue_tray has a free spot" in r.out
-    f = cli("facts", "sim:demo:trays")
-    assert f.code == 0 and "room_known(red_tray).\n" in f.out and "room(blue_tray)." in f.out
+    f = cli("facts", scene)
+    assert f.code == 0 and "room_known(red_tray).  % measured for a 45x45 mm object\n" in f.out and "room(blue_tray)." in f.out
 
 
 def test_a_known_turn_leaves_the_whole_floor_usable() -> None:
-    import math
-
-    from plantorv.knowledge import spots
-
-    # a 16.7 x 10.5 cm tray turned 57°: under both readings of an unknown turn almost nothing fits,
-    # with the turn known a 41 mm block and its fingers do
+    # a 16.7 x 10.5 cm tray turned 57°: on the floor both readings of an unknown turn share, a 50 mm block
+    # and its fingers do not fit; with the turn known (as perception measures it) they do
     yaw = math.radians(57)
     c, s = abs(math.cos(yaw)), abs(math.sin(yaw))
     box = (0.167 * c + 0.105 * s, 0.167 * s + 0.105 * c)
-    unknown = spots.tray_floor((0.1, 0.2), box, (0.167, 0.105))
-    assert not spots.has_room(unknown, [], (0.041, 0.041))
-    assert spots.has_room_turned((0.1, 0.2), (0.167, 0.105), yaw, [], (0.041, 0.041))
+    block = (0.05, 0.05)
+    unknown = spots.unturned_tray((0.1, 0.2), box, (0.167, 0.105))
+    assert not spots.room_in_tray(unknown, 0.0, spots.tray_obstacles(unknown, 0.0, 0.04), block, H)
+    known = placing.Tray(0.1, 0.2, 0.167, 0.105, yaw)
+    walls = spots.tray_obstacles(known, 0.0, 0.04)
+    assert spots.room_in_tray(known, 0.0, walls, block, H)
     # an obstacle at the tray centre still blocks it
-    assert not spots.has_room_turned((0.1, 0.2), (0.167, 0.105), yaw, [spots.Box(0.1, 0.2, 0.05, 0.05)], (0.041, 0.041))
+    centre = placing.Box(Footprint(0.1, 0.2, 0.03, 0.03, yaw, False), H)
+    assert not spots.room_in_tray(known, 0.0, [*walls, centre], block, H)

@@ -14,15 +14,15 @@ from plantorv.model.plan import Plan
 from plantorv.model.scene import Scene
 from plantorv.model.symbolic import Atom, SymbolicState
 from plantorv.planning.solve import plan_goal, prepare, write_pddl
-from plantorv.sim.scene import load_scene_or_sim
 from tests.conftest import assert_one_line_error
+from tests.knowledge.knowledge_catalogue import full_trays_scene
 from tests.planning import scenes
 
 INTO_RED = ("move_table_to_tray", "move_tray_to_tray", "put_in_tray")
 
 
 def _trays_state(scene: Scene | None = None) -> SymbolicState:
-    return build_state(scene or load_scene_or_sim("sim:demo:trays"))
+    return build_state(scene or full_trays_scene())
 
 
 def _into(plan: Plan, tray: str) -> list[float]:
@@ -83,7 +83,7 @@ def _with_blocker_ungraspable(scene: Scene) -> Scene:
 
 
 def test_full_tray_nothing_can_leave_is_unsolvable_naming_the_tray() -> None:
-    state = _trays_state(_with_blocker_ungraspable(load_scene_or_sim("sim:demo:trays")))
+    state = _trays_state(_with_blocker_ungraspable(full_trays_scene()))
     assert not state.object("blue_block_2").graspable
     goal = parse_instruction("put the red block in the red tray", state)
     with pytest.raises(PlanningError) as err:
@@ -96,10 +96,11 @@ def test_full_tray_cli_error_is_one_line_and_writes_nothing(cli, tmp_path: Path)
     from plantorv.io.scenefile import save_scene
 
     scene = tmp_path / "scene.json"
-    save_scene(_with_blocker_ungraspable(load_scene_or_sim("sim:demo:trays")), scene)
+    save_scene(_with_blocker_ungraspable(full_trays_scene()), scene)
     out = tmp_path / "plan.json"
     r = cli("plan", scene, "put the red block in the red tray", "-o", out)
-    assert_one_line_error(r, "tray red_tray has no free spot", "blue_block_2")
+    # the capacity check, before planning, names the tray, what stays in it and what would not fit
+    assert_one_line_error(r, "Red tray holds 0 of these 1 objects", "stays in it (blue_block_2)", "red_block would not fit")
     assert not out.exists()
 
 

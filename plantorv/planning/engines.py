@@ -294,6 +294,7 @@ def race(
     waiting = sorted(engines, key=lambda e: (delays or {}).get(e, 0.0))
     running: list[_Running] = []
     outcomes: list[EngineOutcome] = []
+    retried: set[str] = set()
     try:
         while waiting or running:
             now = time.perf_counter()
@@ -317,6 +318,13 @@ def race(
                 _kill(run)
                 outcomes.append(outcome)
                 log.info("%s: %s in %.3f s %s", outcome.engine, outcome.status, outcome.seconds, outcome.message)
+                if outcome.status == "solved" and not outcome.actions and outcome.engine not in retried:
+                    # Only called with goals left to reach: an empty plan is an engine that wrote nothing
+                    # (LPG's -quality mode, now and then, on a loaded machine), not an answer. Once more.
+                    log.info("%s returned an empty plan; running it once more", outcome.engine)
+                    retried.add(outcome.engine)
+                    running.append(_start(ctx, outcome.engine, problem))
+                    continue
                 if outcome.status == "solved" and accept(outcome):
                     return outcome, outcomes
                 if outcome.status == "unsolvable-proven":

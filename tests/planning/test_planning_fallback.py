@@ -110,3 +110,24 @@ def test_when_every_engine_fails_the_error_names_each_one_on_one_line() -> None:
     assert _failure(outs[-1], outs, [], goal, 60.0).endswith("; tamer timed out after 60 s)")
     outs[1] = engines.EngineOutcome("tamer", "unsolvable")
     assert _failure(outs[-1], outs, [], goal, 60.0).startswith("goal unreachable: tamer found no plan for in(a,t)")
+
+
+def test_an_empty_plan_from_an_engine_runs_it_once_more(tmp_path: Any, monkeypatch: pytest.MonkeyPatch) -> None:
+    """An engine that says "solved" with no actions while goals are left (LPG -quality now and then, on a
+    loaded machine) is run again instead of the plan being rejected as invalid."""
+    st, g = scenes.sort_trays(2)
+    real = engines._solve_in_child
+    first = tmp_path / "first"
+
+    def flaky(conn: Any, engine: str, problem: Any) -> None:
+        if not first.exists():
+            first.write_text("x")
+            conn.send(engines.EngineOutcome(engine, "solved", [], 0.01))
+            conn.close()
+            return
+        real(conn, engine, problem)
+
+    monkeypatch.setattr(engines, "_solve_in_child", flaky)
+    plan = plan_goal(st, g, planner="lpg", timeout_s=30)
+    assert first.exists() and plan.engine == "lpg" and len(plan.actions) == 2
+    _check_executable(plan)

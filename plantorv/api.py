@@ -110,8 +110,9 @@ def make_robot(spec: str = "sim", *, world: World | None = None, **options: Any)
 def execute(plan: Plan, scene: Scene | None, robot: Robot, **options: Any) -> ExecutionReport:
     """Run the plan's tree on ``robot`` (:func:`plantorv.execution.runner.execute_plan`; ``speed=``, ...)."""
     from plantorv.execution.runner import execute_plan
+    from plantorv.perception.footprints import complete_footprints
 
-    return execute_plan(plan, scene, robot, **options)
+    return execute_plan(plan, complete_footprints(scene) if scene is not None else None, robot, **options)
 
 
 def solve(instruction: str, *, scene: str = "trays", robot: str = "sim", out: str | Path | None = None,

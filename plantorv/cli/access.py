@@ -16,7 +16,9 @@ from plantorv.model.scene import Scene
 def knowledge_of(scene: Scene, **kw: Any) -> Any:
     """:func:`plantorv.knowledge.facts.build_kb` with ``hemmed``/``frees`` in its state."""
     from plantorv.knowledge.facts import build_kb
+    from plantorv.perception.footprints import complete_footprints
 
+    scene = complete_footprints(scene)  # a scene that came without turns: measured once, here
     kb = build_kb(scene, **kw)
     return replace(kb, state=state_with_access(scene, kb.state))
 
@@ -24,7 +26,8 @@ def knowledge_of(scene: Scene, **kw: Any) -> Any:
 def state_with_access(scene: Scene, state: Any) -> Any:
     from plantorv.execution.targets import Belief
     from plantorv.knowledge.access import with_access
+    from plantorv.perception.footprints import complete_footprints
 
-    belief = Belief.from_scene(scene, {}, state)
+    belief = Belief.from_scene(complete_footprints(scene), {}, state)
     poses = {o.symbol: belief.poses[o.scene_id] for o in state.objects if o.scene_id in belief.poses}
     return with_access(state, poses)

@@ -73,7 +73,9 @@ def execute(
     scene_path = scene_path_for(plan, plan_file, scene_file)
     if scene_path is None:
         raise InputError("the plan names no scene file; pass --scene scene.json", field="--scene")
-    scene = load_plan_scene(scene_path)
+    from plantorv.perception.footprints import complete_footprints
+
+    scene = complete_footprints(load_plan_scene(scene_path))  # turns from masks where the scene has none
     check_plan_matches_scene(plan, scene, plan_file, scene_path)
     is_real = robot.startswith("ur3")
     if dry or (is_real and not run):

@@ -1,9 +1,8 @@
 """Where things are, in the robot base frame: grasp points, footprints and yaws from the scene.
 
 A grasp comes from the scene's grasp pixel and depth (top-surface centre), deprojected through the
-colour intrinsics and mapped by ``T_base_camera``; the yaw from the mask pixels deprojected onto that
-top surface; the footprint sides from ``footprint_m``, else from the axis-aligned size turned back by
-that yaw. :class:`Belief` keeps poses up to date while the plan runs (a block placed on another is
+colour intrinsics and mapped by ``T_base_camera``; the footprint and its yaw are the scene's
+(``footprint_m``, ``footprint_yaw_rad``: perception measures them), else the axis-aligned box. :class:`Belief` keeps poses up to date while the plan runs (a block placed on another is
 found where it was put, and a grasped object takes the width the gripper measured). Free spots and
 grasp yaws with finger clearance are chosen in :mod:`plantorv.execution.placement`.
 """
@@ -13,7 +12,6 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-import cv2
 import numpy as np
 
 from plantorv.errors import ExecutionError
@@ -25,7 +23,6 @@ from plantorv.model.rig import RGBDRig
 from plantorv.model.scene import Scene, SceneObject
 from plantorv.model.symbolic import SymbolicState
 
-MAX_PCA_PIXELS = 4000
 MIN_MEASURED_WIDTH_M = 0.005  # a closed gripper reading below this is "closed on nothing", not a size
 log = get_logger("execution")
 
@@ -52,80 +49,8 @@ def grasp_point(obj: SceneObject, rig: RGBDRig | None) -> np.ndarray:
     )
 
 
-def table_plane_points(rig: RGBDRig, uv: np.ndarray, z_base_m: float) -> np.ndarray:
-    """Rays through pixels ``uv`` intersected with the horizontal plane z = ``z_base_m`` (base frame)."""
-    assert rig.T_base_camera is not None
-    rays = rig.T_base_camera.R @ np.c_[rig.color.pixel_to_normalized(uv), np.ones(len(uv))].T
-    origin = rig.T_base_camera.t
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = (z_base_m - origin[2]) / rays[2]
-    pts = origin[:, None] + rays * s
-    pts[:, ~(s > 0)] = np.nan
-    return np.asarray(pts.T)
-
-
-def footprint_axes(obj: SceneObject, rig: RGBDRig | None, top_z_base_m: float) -> tuple[float, float, float] | None:
-    """(yaw of the major axis, major extent, minor extent) from the PCA of the mask pixels projected onto
-    the object's top plane, or None without a mask or a calibrated rig."""
-    if obj.mask is None or rig is None or rig.T_base_camera is None:
-        return None
-    ys, xs = np.nonzero(obj.mask.decode())
-    if xs.size < 5:
-        return None
-    if xs.size > MAX_PCA_PIXELS:
-        pick = np.linspace(0, xs.size - 1, MAX_PCA_PIXELS).astype(int)
-        xs, ys = xs[pick], ys[pick]
-    pts = table_plane_points(rig, np.stack([xs, ys], axis=1).astype(float), top_z_base_m)[:, :2]
-    pts = pts[np.all(np.isfinite(pts), axis=1)]
-    if len(pts) < 5:
-        return None
-    centred = pts - pts.mean(axis=0)
-    evals, evecs = np.linalg.eigh(np.cov(centred.T))
-    major = evecs[:, int(np.argmax(evals))]
-    if math.sqrt(max(evals.max(), 0.0) / max(evals.min(), 1e-18)) < ELONGATED_RATIO:
-        # Near-square footprint: the covariance is isotropic and its eigenvectors are arbitrary, so
-        # take the axis of the minimum-area rectangle instead (meaningful modulo 90°).
-        (_, _), _, angle = cv2.minAreaRect((centred * 1000.0).astype(np.float32))
-        yaw = math.radians(angle)
-    else:
-        yaw = math.atan2(float(major[1]), float(major[0]))
-    # Extents measured along and across the yaw (OpenCV's side/angle pairing changed across versions).
-    axis = np.array([math.cos(yaw), math.sin(yaw)])
-    along, across = float(np.ptp(centred @ axis)), float(np.ptp(centred @ np.array([-axis[1], axis[0]])))
-    if across > along:
-        yaw, along, across = yaw + math.pi / 2, across, along
-    return yaw, along, across
-
-
 def _pixel_grasp(obj: SceneObject, rig: RGBDRig | None) -> bool:
     return obj.grasp_px is not None and bool(obj.grasp_depth_mm) and rig is not None and rig.T_base_camera is not None
-
-
-def footprint_sides(obj: SceneObject, yaw: float, mask_sides: tuple[float, float] | None) -> tuple[float, float] | None:
-    """(extent along ``yaw``, extent across it) of the object's own footprint.
-
-    ``footprint_m`` when perception gives it. Otherwise the base-frame axis-aligned ``size_m`` is
-    un-rotated by the mask's yaw; the mask outline itself is only an upper bound, since a camera
-    looking down at an angle also sees the sides (a 45 mm block's silhouette on its top plane is
-    ~70 mm long).
-    """
-    if obj.footprint_m is not None:
-        long, short = max(obj.footprint_m), min(obj.footprint_m)
-        if mask_sides is not None and mask_sides[1] > mask_sides[0]:
-            return short, long  # the mask's yaw axis is its short side
-        return long, short
-    if obj.size_m is None or mask_sides is None:
-        return None
-    c, s = abs(math.cos(yaw)), abs(math.sin(yaw))
-    sx, sy = float(obj.size_m[0]), float(obj.size_m[1])
-    det = c * c - s * s
-    if abs(det) > 0.25:
-        along, across = (c * sx - s * sy) / det, (c * sy - s * sx) / det
-    else:  # near 45°: the box cannot tell the sides apart; take a square of the same box
-        along = across = (sx + sy) / 2.0 / (c + s)
-    if along <= 0.0 or across <= 0.0:
-        return None
-    return min(along, mask_sides[0]), min(across, mask_sides[1])
 
 
 def object_pose(obj: SceneObject, rig: RGBDRig | None, kind: str) -> ObjectPose:
@@ -134,19 +59,10 @@ def object_pose(obj: SceneObject, rig: RGBDRig | None, kind: str) -> ObjectPose:
     height = float(size[2]) if size is not None else float(max(top[2], 0.0))
     if kind == "tray" and size is not None and not _pixel_grasp(obj, rig) and obj.position_base_m is not None:
         top[2] = obj.position_base_m[2] - size[2] / 2.0 + TRAY_WALL_M  # the floor, not the rim
-    plane_z = float(top[2])
-    if kind == "tray" and size is not None:
-        plane_z = float(size[2])  # the mask outlines the rim, not the floor the grasp point is on
-    axes = footprint_axes(obj, rig, plane_z)
     if obj.footprint_m is not None and obj.footprint_yaw_rad is not None:
-        # Perception measured the footprint rectangle on the object's points: trust it over the
-        # silhouette, which a camera looking down at an angle stretches with the side faces.
+        # Perception measured the footprint rectangle and its turn (grounding, or from the mask when the
+        # scene came without one: plantorv.perception.footprints); execution reads it.
         yaw, length, width = obj.footprint_yaw_rad, float(max(obj.footprint_m)), float(min(obj.footprint_m))
-    elif axes is not None:
-        yaw, length, width = axes
-        sides = footprint_sides(obj, yaw, (length, width))
-        if sides is not None:
-            length, width = sides
     elif size is not None:
         yaw, length, width = 0.0, float(max(size[0], size[1])), float(min(size[0], size[1]))
         if size[1] > size[0]:

@@ -76,8 +76,11 @@ def scene_from_world(world: World, rig: RGBDRig | None = None, source: str = "",
             size_m=tuple(float(v) for v in np.r_[o.aabb()[1][:2] - o.aabb()[0][:2], o.height]),  # type: ignore[arg-type]
             footprint_m=(max(o.size_m[:2]), min(o.size_m[:2])) if footprint else None, mask=RLEMask.encode(mask),
         ))
-    return Scene(image_size=ImageSize(width=cam.width, height=cam.height), rig=rig, objects=tuple(objs),
-                 provenance=Provenance(source=source))
+    from plantorv.perception.footprints import complete_footprints
+
+    # Perfect perception measures each turn too (from the mask here, as for any scene that comes without one).
+    return complete_footprints(Scene(image_size=ImageSize(width=cam.width, height=cam.height), rig=rig, objects=tuple(objs),
+                                     provenance=Provenance(source=source)))
 
 
 def symbolic(world: World) -> SymbolicState:

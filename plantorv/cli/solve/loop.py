@@ -367,12 +367,13 @@ def _joints_of(robot: Any) -> tuple[float, ...] | None:
 
 def _execute(run: RunFolder, plan: Any, scene: Scene, opts: SolveOptions, source: FrameSource) -> Any:
     from plantorv.execution.runner import execute_plan
+    from plantorv.perception.footprints import complete_footprints
 
     with run.step("execute") as st:
         world = source.world
         bots = _robots(plan, opts, world)
         try:
-            report = execute_plan(plan, scene, bots, speed=opts.speed, accel=opts.accel)
+            report = execute_plan(plan, complete_footprints(scene), bots, speed=opts.speed, accel=opts.accel)
         finally:
             # Injected faults are for the whole run, not per attempt: carry over what is left.
             opts.slip_grasps = sum(int(getattr(b, "slip_grasps", 0)) for b in bots.values()) if opts.robot == "sim" else 0

@@ -19,6 +19,14 @@ from plantorv.errors import BackendUnavailableError, UnknownBackendError
 KINDS = ("segmenter", "annotator", "depth", "goal-parser", "planner", "robot")
 
 
+# What a backend declares it does and needs, shown by `plantorv backends` and checked by the tests:
+# needs — "embedded" (nothing beyond the package), "network" (an HTTP endpoint), "api-key", "model-files"
+# (--model-dir), "hardware" (moves a real robot), "optional-package"; gives — "masks", "tags", "boxes",
+# "metric-depth", "temporal-plans", "multi-arm", "simulated-clock", "faults" (scripted failures).
+CAPABILITIES = frozenset({"embedded", "network", "api-key", "model-files", "hardware", "optional-package", "masks",
+                          "tags", "boxes", "metric-depth", "temporal-plans", "multi-arm", "simulated-clock", "faults"})
+
+
 @dataclass(frozen=True, slots=True)
 class BackendSpec:
     kind: str
@@ -27,43 +35,63 @@ class BackendSpec:
     cls: str
     summary: str
     default: bool = False
+    capabilities: tuple[str, ...] = ()
 
 
-# kind, name, module, class, summary, default. Later layers add their rows here.
+# kind, name, module, class, summary, default, capabilities. Later layers add their rows here.
 _TABLE: tuple[BackendSpec, ...] = (
     BackendSpec("segmenter", "geometric", "plantorv.perception.segmenters.geometric", "GeometricSegmenter",
-                "support plane + depth/colour edges; finds trays, blocks in trays, stacks (embedded)", True),
+                "support plane + depth/colour edges; finds trays, blocks in trays, stacks (embedded)", True,
+                capabilities=("embedded", "masks")),
     BackendSpec("annotator", "heuristic", "plantorv.perception.annotators.heuristic", "HeuristicAnnotator",
-                "colour (CIELAB), shape and size from the mask and metric points; closed-list tags (embedded)", True),
+                "colour (CIELAB), shape and size from the mask and metric points; closed-list tags (embedded)", True,
+                capabilities=("embedded", "tags")),
     BackendSpec("depth", "sensor", "plantorv.perception.depth_sensor", "SensorDepth",
-                "the frame's depth registered into the colour image (embedded)", True),
-    BackendSpec("planner", "auto", "plantorv.planning.backends", "AutoPlanner", "portfolio: LPG first, Tamer joins after 1 s (at once on tiny problems); first validated plan wins", True),
-    BackendSpec("planner", "lpg", "plantorv.planning.backends", "LpgPlanner", "LPG-td via up-lpg (temporal plan parse fixed)"),
-    BackendSpec("planner", "lpg-quality", "plantorv.planning.backends", "LpgQualityPlanner", "LPG-td -quality: slower, shorter plans"),
-    BackendSpec("planner", "tamer", "plantorv.planning.backends", "TamerPlanner", "Tamer via up-tamer, bounded by a killable process"),
-    BackendSpec("planner", "aries", "plantorv.planning.backends", "AriesPlanner", "Aries via up-aries (optional, 85 MB)"),
+                "the frame's depth registered into the colour image (embedded)", True,
+                capabilities=("embedded", "metric-depth")),
+    BackendSpec("planner", "auto", "plantorv.planning.backends", "AutoPlanner", "portfolio: LPG first, Tamer joins after 1 s (at once on tiny problems); first validated plan wins", True,
+                capabilities=("embedded", "temporal-plans", "multi-arm")),
+    BackendSpec("planner", "lpg", "plantorv.planning.backends", "LpgPlanner", "LPG-td via up-lpg (temporal plan parse fixed)",
+                capabilities=("embedded", "temporal-plans", "multi-arm")),
+    BackendSpec("planner", "lpg-quality", "plantorv.planning.backends", "LpgQualityPlanner", "LPG-td -quality: slower, shorter plans",
+                capabilities=("embedded", "temporal-plans", "multi-arm")),
+    BackendSpec("planner", "tamer", "plantorv.planning.backends", "TamerPlanner", "Tamer via up-tamer, bounded by a killable process",
+                capabilities=("embedded", "temporal-plans", "multi-arm")),
+    BackendSpec("planner", "aries", "plantorv.planning.backends", "AriesPlanner", "Aries via up-aries (optional, 85 MB)",
+                capabilities=("optional-package", "temporal-plans")),
     BackendSpec("segmenter", "sam-onnx", "plantorv.perception.segmenters.sam_onnx", "SamOnnxSegmenter",
-                "SAM-family automatic masks from user ONNX encoder+decoder files (--model-dir)"),
+                "SAM-family automatic masks from user ONNX encoder+decoder files (--model-dir)",
+                capabilities=("model-files", "masks")),
     BackendSpec("segmenter", "concept-http", "plantorv.perception.segmenters.concept_http", "ConceptHttpSegmenter",
-                "VLM scene inventory, then a text-promptable segmentation server (e.g. SAM 3) over HTTP"),
+                "VLM scene inventory, then a text-promptable segmentation server (e.g. SAM 3) over HTTP",
+                capabilities=("network", "api-key", "masks", "tags")),
     BackendSpec("annotator", "openai", "plantorv.perception.vlm.annotators", "OpenAIAnnotator",
-                "OpenAI-compatible chat completions (OpenAI, Azure, vLLM, Ollama) tags each mask"),
+                "OpenAI-compatible chat completions (OpenAI, Azure, vLLM, Ollama) tags each mask",
+                capabilities=("network", "api-key", "tags")),
     BackendSpec("annotator", "anthropic", "plantorv.perception.vlm.annotators", "AnthropicAnnotator",
-                "Anthropic Messages API tags each mask"),
+                "Anthropic Messages API tags each mask",
+                capabilities=("network", "api-key", "tags")),
     BackendSpec("annotator", "vlm-only", "plantorv.perception.vlm.vlm_only", "VlmOnlyAnnotator",
-                "baseline: one VLM call gives tags, boxes and depths (replaces segmentation)"),
+                "baseline: one VLM call gives tags, boxes and depths (replaces segmentation)",
+                capabilities=("network", "api-key", "tags", "boxes", "metric-depth")),
     BackendSpec("depth", "onnx-mono", "plantorv.perception.depth_onnx", "OnnxMonoDepth",
-                "metric monocular depth from a user ONNX model (Depth-Anything-style)"),
+                "metric monocular depth from a user ONNX model (Depth-Anything-style)",
+                capabilities=("model-files", "metric-depth")),
     BackendSpec("goal-parser", "grammar", "plantorv.knowledge.grammar", "GrammarParser",
-                "deterministic instruction grammar over the scene's symbols (embedded)", True),
+                "deterministic instruction grammar over the scene's symbols (embedded)", True,
+                capabilities=("embedded",)),
     BackendSpec("goal-parser", "llm", "plantorv.knowledge.llm", "LLMGoalParser",
-                "OpenAI-compatible or Anthropic LLM; answer schema-bound, clingo-checked, repaired"),
+                "OpenAI-compatible or Anthropic LLM; answer schema-bound, clingo-checked, repaired",
+                capabilities=("network", "api-key")),
     BackendSpec("robot", "sim", "plantorv.execution.sim_robot", "SimRobot",
-                "kinematic UR3 + 2F-85 acting on the synthetic world (simulated clock)", True),
+                "kinematic UR3 + 2F-85 acting on the synthetic world (simulated clock)", True,
+                capabilities=("embedded", "simulated-clock", "multi-arm")),
     BackendSpec("robot", "mock", "plantorv.execution.mock", "MockRobot",
-                "the ur3 driver against fake ur_rtde modules and a fake 63352 gripper server (scripted faults)"),
+                "the ur3 driver against fake ur_rtde modules and a fake 63352 gripper server (scripted faults)",
+                capabilities=("embedded", "simulated-clock", "faults")),
     BackendSpec("robot", "ur3", "plantorv.execution.ur3", "UR3Robot",
-                "real UR3 via ur_rtde + Robotiq 2F-85 on port 63352 (--robot ur3://HOST)"),
+                "real UR3 via ur_rtde + Robotiq 2F-85 on port 63352 (--robot ur3://HOST)",
+                capabilities=("hardware", "network")),
 )
 
 _EXTRA: dict[tuple[str, str], BackendSpec] = {}
@@ -73,6 +101,10 @@ def register(spec: BackendSpec) -> None:
     """Add a backend at run time (plugins, tests). Replaces one of the same kind and name."""
     if spec.kind not in KINDS:
         raise UnknownBackendError(f"unknown backend kind {spec.kind!r}; kinds: {', '.join(KINDS)}")
+    unknown = sorted(set(spec.capabilities) - CAPABILITIES)
+    if unknown:
+        raise UnknownBackendError(f"backend {spec.kind} {spec.name!r} declares unknown capabilities {', '.join(unknown)}; "
+                                  f"known: {', '.join(sorted(CAPABILITIES))}")
     _EXTRA[(spec.kind, spec.name)] = spec
 
 

@@ -31,7 +31,7 @@ def backends(
 
         raise UnknownBackendError(f"unknown backend kind {kind!r}; kinds: {', '.join(registry.KINDS)}")
     table = Table(title="plantorv backends")
-    for col in ("kind", "name", "default", "implementation", "status", "summary"):
+    for col in ("kind", "name", "default", "implementation", "status", "capabilities", "summary"):
         table.add_column(col, overflow="fold")
     for spec in registry.specs(kind):
         reason = registry.availability(spec)
@@ -41,6 +41,7 @@ def backends(
             "yes" if spec.default else "",
             f"{spec.module}:{spec.cls}",
             "ok" if reason is None else f"unavailable: {reason}",
+            ", ".join(spec.capabilities),
             spec.summary,
         )
     Console(width=160).print(table)

@@ -66,3 +66,24 @@ def test_vlm_annotators_judge_availability_by_the_options_given(monkeypatch: pyt
         monkeypatch.setenv("MY_KEY", "k")
         assert registry.availability(spec, named) is None, name
         monkeypatch.delenv("MY_KEY")
+
+
+def test_every_backend_declares_what_it_needs_and_gives(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Capabilities come from one vocabulary; an embedded backend runs with no options, one that needs a
+    network endpoint, a key or model files does not (in an environment without them)."""
+    from plantorv.errors import UnknownBackendError
+
+    for var in ("OPENAI_API_KEY", "ANTHROPIC_API_KEY", "PLANTORV_SAM_MODEL_DIR", "PLANTORV_DEPTH_MODEL_DIR",
+                "PLANTORV_SEGMENTATION_ENDPOINT"):
+        monkeypatch.delenv(var, raising=False)
+    for spec in registry.specs():
+        caps = set(spec.capabilities)
+        assert caps and caps <= registry.CAPABILITIES, spec
+        if spec.default:
+            assert "embedded" in caps, spec
+        if "embedded" in caps:
+            assert registry.availability(spec) is None, spec
+        if caps & {"model-files", "api-key"} and spec.kind != "robot":
+            assert registry.availability(spec) is not None, spec
+    with pytest.raises(UnknownBackendError, match="unknown capabilities teleport"):
+        registry.register(registry.BackendSpec("robot", "x", "m", "C", "s", capabilities=("teleport",)))

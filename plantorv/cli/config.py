@@ -43,7 +43,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from plantorv.errors import ConfigError
-from plantorv.io._validation import from_validation
+from plantorv.io.validation import from_validation
 
 
 class _Section(BaseModel):

@@ -33,7 +33,7 @@ from pydantic import Field, ValidationError, field_validator, model_validator
 
 from plantorv.errors import ConfigError
 from plantorv.evaluation.tags import TagRules
-from plantorv.io._validation import from_validation
+from plantorv.io.validation import from_validation
 from plantorv.model.base import Frozen
 from plantorv.model.camera import CameraIntrinsics
 

@@ -15,9 +15,9 @@ from typing import Literal
 from pydantic import ValidationError, field_validator
 
 from plantorv.errors import ReferenceFileError
-from plantorv.io._validation import from_validation
 from plantorv.io.atomic import write_text_atomic
 from plantorv.io.jsonfile import read_json
+from plantorv.io.validation import from_validation
 from plantorv.model.base import Frozen, Vec2
 from plantorv.model.camera import CameraIntrinsics
 from plantorv.model.scene import ImageSize

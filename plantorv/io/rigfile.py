@@ -24,7 +24,7 @@ import yaml
 from pydantic import ValidationError
 
 from plantorv.errors import RigError
-from plantorv.io._validation import from_validation
+from plantorv.io.validation import from_validation
 from plantorv.model.camera import CameraIntrinsics
 from plantorv.model.rig import RGBDRig
 from plantorv.model.transform import Transform

@@ -8,9 +8,9 @@ from typing import Any
 from pydantic import ValidationError
 
 from plantorv.errors import SceneFileError
-from plantorv.io._validation import from_validation
 from plantorv.io.atomic import write_text_atomic
 from plantorv.io.jsonfile import read_json
+from plantorv.io.validation import from_validation
 from plantorv.model.scene import Scene
 
 

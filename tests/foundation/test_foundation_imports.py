@@ -126,3 +126,22 @@ def test_no_module_imports_back_into_its_importer() -> None:
                 if len(comp) > 1:
                     cycles.append(sorted(comp))
     assert not cycles, f"import circles: {cycles}"
+
+
+def test_no_package_reaches_into_another_ones_private_parts() -> None:
+    """A module or name with a leading underscore is its package's own: no other package imports it."""
+    wrong = []
+    for p in PKG.rglob("*.py"):
+        parts = p.relative_to(PKG).parts
+        pkg = parts[0] if len(parts) > 1 else parts[0][:-3]
+        for n in ast.walk(ast.parse(p.read_text(encoding="utf-8"))):
+            if not (isinstance(n, ast.ImportFrom) and n.module and n.module.startswith("plantorv.") and n.level == 0):
+                continue
+            target = n.module.split(".")[1]
+            if target == pkg or target in CORE:
+                continue
+            private = [seg for seg in n.module.split(".")[2:] if seg.startswith("_") and seg != "__init__"]
+            private += [a.name for a in n.names if a.name.startswith("_")]
+            if private:
+                wrong.append(f"{p.relative_to(ROOT)}:{n.lineno} imports {', '.join(private)} from {n.module}")
+    assert not wrong, "\n".join(wrong)

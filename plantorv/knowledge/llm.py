@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from plantorv.backend import Backend
 from plantorv.errors import BackendUnavailableError, ConfigError, EndpointError, LLMAnswerError
 from plantorv.knowledge.checks import ARITY, check_goal, errors
 from plantorv.logs import get_logger
@@ -125,7 +126,7 @@ def scene_prompt(instruction: str, state: SymbolicState) -> str:
     return "\n".join(lines)
 
 
-class LLMGoalParser:
+class LLMGoalParser(Backend):
     """Goal parser backend ``llm`` (registry kind ``goal-parser``)."""
 
     def __init__(self, options: Any = None, *, sleep: Callable[[float], None] = time.sleep) -> None:
@@ -135,8 +136,13 @@ class LLMGoalParser:
         self._wire: Provider | None = None  # the endpoint's protocol, chosen at setup()
 
     @classmethod
-    def check_available(cls) -> str | None:
-        if any(os.environ.get(k) for k in (ENV_ENDPOINT, ENV_KEY, "OPENAI_API_KEY", "ANTHROPIC_API_KEY")):
+    def check_available(cls, options: Any = None) -> str | None:
+        """An endpoint given (a local server needs no key), or a key in the environment; ``api_key_env``
+        names the variable that must then be set."""
+        opts = _options(options) if options is not None else LLMOptions()
+        if opts.api_key_env and opts.api_key_env.lower() != "none":
+            return None if os.environ.get(opts.api_key_env) else f"environment variable {opts.api_key_env} (the API key) is not set"
+        if opts.endpoint or any(os.environ.get(k) for k in (ENV_ENDPOINT, ENV_KEY, "OPENAI_API_KEY", "ANTHROPIC_API_KEY")):
             return None
         return f"no endpoint or API key: set {ENV_ENDPOINT} (and {ENV_KEY}) or OPENAI_API_KEY / ANTHROPIC_API_KEY"
 

@@ -31,6 +31,7 @@ from typing import Any, ClassVar
 import cv2
 import numpy as np
 
+from plantorv.backend import Backend
 from plantorv.errors import BackendUnavailableError, ConfigError, PerceptionError
 from plantorv.logs import get_logger
 from plantorv.model.frame import RGBDFrame
@@ -72,7 +73,7 @@ def round_to_patch(x: float) -> int:
     return max(PATCH, round(x / PATCH) * PATCH)
 
 
-class OnnxMonoDepth:
+class OnnxMonoDepth(Backend):
     name: ClassVar[str] = "onnx-mono"
 
     def __init__(self, options: BackendOptions | None = None, **fields: Any) -> None:

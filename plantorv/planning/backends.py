@@ -9,12 +9,13 @@ from __future__ import annotations
 
 from typing import ClassVar
 
+from plantorv.backend import Backend
 from plantorv.model.plan import Plan
 from plantorv.model.symbolic import Goal, SymbolicState
 from plantorv.planning import engines
 
 
-class EnginePlanner:
+class EnginePlanner(Backend):
     engine: ClassVar[str] = "auto"
 
     def __init__(self, timeout_s: float = 60.0, domain: str = "auto", arms: int | None = None) -> None:

@@ -87,3 +87,34 @@ def test_every_backend_declares_what_it_needs_and_gives(monkeypatch: pytest.Monk
             assert registry.availability(spec) is not None, spec
     with pytest.raises(UnknownBackendError, match="unknown capabilities teleport"):
         registry.register(registry.BackendSpec("robot", "x", "m", "C", "s", capabilities=("teleport",)))
+
+
+def test_every_registered_backend_builds_on_the_one_base() -> None:
+    """Segmenters, annotators, depth sources, planners, goal parsers and robots alike: one base class, so
+    setup()/close() and `with` mean the same everywhere."""
+    for spec in registry.specs():
+        try:
+            cls = registry.load(spec.kind, spec.name)
+        except Exception:  # an optional engine not installed here: its listing says why
+            continue
+        assert issubclass(cls, Backend), spec
+
+
+def test_concept_http_and_the_llm_parser_judge_availability_by_the_options_given(monkeypatch: pytest.MonkeyPatch) -> None:
+    from plantorv.perception.base import BackendOptions
+
+    for var in ("OPENAI_API_KEY", "ANTHROPIC_API_KEY", "PLANTORV_SEG_ENDPOINT", "PLANTORV_LLM_ENDPOINT",
+                "PLANTORV_LLM_API_KEY", "MY_KEY"):
+        monkeypatch.delenv(var, raising=False)
+    seg = registry.get_spec("segmenter", "concept-http")
+    assert "segmentation server" in (registry.availability(seg, BackendOptions()) or "")
+    fixed = BackendOptions(extra={"seg_endpoint": "http://127.0.0.1:9", "concepts": "red block;tray"})
+    assert registry.availability(seg, fixed) is None  # no inventory VLM to ask: no key needed
+    inventory = BackendOptions(extra={"seg_endpoint": "http://127.0.0.1:9"})
+    assert "OPENAI_API_KEY" in (registry.availability(seg, inventory) or "")  # the public VLM needs its key
+    local_vlm = BackendOptions(endpoint="http://127.0.0.1:8/v1", extra={"seg_endpoint": "http://127.0.0.1:9"})
+    assert registry.availability(seg, local_vlm) is None
+    llm = registry.get_spec("goal-parser", "llm")
+    assert "no endpoint or API key" in (registry.availability(llm, {}) or "")
+    assert registry.availability(llm, {"endpoint": "http://127.0.0.1:9/v1"}) is None
+    assert "MY_KEY" in (registry.availability(llm, {"endpoint": "http://127.0.0.1:9/v1", "api_key_env": "MY_KEY"}) or "")

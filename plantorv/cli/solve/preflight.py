@@ -32,6 +32,10 @@ def preflight(opts: Any, source: Any) -> None:
     if opts.parser != "grammar" and opts.parser not in registry.names("goal-parser"):
         raise ConfigError(f"unknown instruction parser {opts.parser!r}; choose one of: "
                           f"{', '.join(registry.names('goal-parser'))}", field="knowledge.parser")
+    if opts.parser != "grammar":
+        why = registry.availability(registry.get_spec("goal-parser", opts.parser), opts.parser_options or {})
+        if why is not None:
+            raise BackendUnavailableError(f"instruction parser {opts.parser!r} cannot run: {why}")
     if opts.depth_method not in DEPTH_METHODS:
         raise ConfigError(f"unknown depth method {opts.depth_method!r}; choose one of: {', '.join(DEPTH_METHODS)}",
                           field="--depth-method")

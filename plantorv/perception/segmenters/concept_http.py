@@ -44,7 +44,8 @@ from typing import Any, ClassVar
 import cv2
 import numpy as np
 
-from plantorv.errors import BackendUnavailableError, EndpointError, PerceptionError
+from plantorv.backend import Backend
+from plantorv.errors import BackendUnavailableError, EndpointError, PerceptionError, PlantorvError
 from plantorv.logs import get_logger
 from plantorv.model.mask import RLEMask
 from plantorv.net.http import HttpJsonClient
@@ -120,7 +121,7 @@ def decode_masks(answer: Any, prompts: list[str], shape: tuple[int, int], what: 
     return out
 
 
-class ConceptHttpSegmenter:
+class ConceptHttpSegmenter(Backend):
     name: ClassVar[str] = "concept-http"
     # Object-level masks: the paper's 0.35 % lower bound (tuned to its camera) drops a 3 cm block, ~0.05 %
     # of a 1080p image at 1 m; 0.02 % keeps it and still drops specks. Percentages scale with resolution.
@@ -142,10 +143,22 @@ class ConceptHttpSegmenter:
         self._seg: HttpJsonClient | None = None
 
     @classmethod
-    def check_available(cls) -> str | None:
-        if not os.environ.get(SEG_ENDPOINT_ENV):
+    def check_available(cls, options: BackendOptions | None = None) -> str | None:
+        """A segmentation server URL, and a key for the inventory VLM unless the concepts are given or it is local."""
+        if options is None:
+            if not os.environ.get(SEG_ENDPOINT_ENV):
+                return f"needs a segmentation server: pass --endpoint URL or option seg_endpoint (or set {SEG_ENDPOINT_ENV})"
+            return key_problem("openai", None, None)
+        try:
+            probe = cls(options)  # construct ≠ connect: only reads the options
+        except PlantorvError as exc:
+            return exc.one_line()
+        if not probe.seg_endpoint:
             return f"needs a segmentation server: pass --endpoint URL or option seg_endpoint (or set {SEG_ENDPOINT_ENV})"
-        return key_problem("openai", None, None)
+        if probe.concepts is not None:
+            return None
+        cfg = probe.vlm_config
+        return key_problem(cfg.provider, cfg.api_key_env, cfg.endpoint)
 
     def setup(self) -> None:
         if self._seg is not None:

@@ -37,6 +37,7 @@ from typing import Any, ClassVar
 import cv2
 import numpy as np
 
+from plantorv.backend import Backend
 from plantorv.errors import BackendUnavailableError, ConfigError, PerceptionError
 from plantorv.logs import get_logger
 from plantorv.perception.base import BackendOptions, FrameContext, Segment
@@ -110,7 +111,7 @@ _ORT_DTYPES = {"tensor(float)": np.float32, "tensor(double)": np.float64, "tenso
                "tensor(int32)": np.int32, "tensor(uint8)": np.uint8, "tensor(float16)": np.float16}
 
 
-class SamOnnxSegmenter:
+class SamOnnxSegmenter(Backend):
     name: ClassVar[str] = "sam-onnx"
     # Object-level masks: the paper's 0.35 % lower bound (tuned to its camera) drops a 3 cm block, ~0.05 %
     # of a 1080p image at 1 m; 0.02 % keeps it and still drops specks. Percentages scale with resolution.

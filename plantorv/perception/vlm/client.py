@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
+from plantorv.backend import Backend
 from plantorv.errors import BackendUnavailableError, ConfigError
 from plantorv.logs import get_logger
 from plantorv.net.http import HttpJsonClient, RetryPolicy, redact
@@ -229,7 +230,7 @@ class VlmClient:
             pool.shutdown(wait=True, cancel_futures=True)
 
 
-class OwnsVlmClient:
+class OwnsVlmClient(Backend):
     """Construct ≠ connect for a backend that talks to one VLM endpoint: the client is opened by
     ``setup()`` (or on first use through :attr:`client`) and released by ``close()``."""
 

@@ -11,7 +11,7 @@ end, so a second object still fits beside the first; region: outwards from the c
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -106,19 +106,25 @@ class _Search:
         return None
 
 
+AVOID_M = 0.01  # a spot this close to one the arm does not reach is skipped too
+
+
 def _squared(tool_yaw: float, base: float) -> float:
     """``base`` plus the quarter turns nearest to ``tool_yaw``."""
     return base + round((tool_yaw - base) / (math.pi / 2)) * (math.pi / 2)
 
 
-def tray_spot(belief: Belief, symbol: str, tray_symbol: str, bottom_z: float, grasp_depth_m: float, tool_yaw: float) -> Spot:
+def tray_spot(belief: Belief, symbol: str, tray_symbol: str, bottom_z: float, grasp_depth_m: float, tool_yaw: float,
+              avoid: Sequence[tuple[float, float]] = ()) -> Spot:
+    """Execution's tray search for ``symbol`` in ``tray_symbol``, skipping spots within a centimetre of
+    ``avoid`` (spots the arm was found not to reach)."""
     tray = belief.pose_of(tray_symbol)
     search = _Search(belief, symbol, bottom_z, grasp_depth_m, tray.xy, tray.length_m / 2.0)
     # The only object the plan puts here goes to the middle; otherwise cells along the long axis, then
     # a fine grid (plantorv.geometry.placing.tray_candidates), so the tray keeps room for the next one.
     found = tray_search(Tray(tray.xy[0], tray.xy[1], tray.length_m, tray.width_m, tray.yaw_rad), search.held(), search.obs,
                         _squared(tool_yaw, tray.yaw_rad), centre_first=belief.tray_arrivals.get(tray_symbol, 2) <= 1,
-                        hits=search.hits)
+                        hits=search.hits, accept=lambda p: all(math.hypot(p.x - x, p.y - y) > AVOID_M for x, y in avoid))
     spot = None if found is None else Spot(found.x, found.y, found.tool_yaw, found.object_yaw, found.opening_m)
     if spot is None:
         t = pose_footprint(tray)

@@ -13,6 +13,7 @@ prints the waypoint list, which is what a dry run shows and what the robot recei
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -148,14 +149,16 @@ def pick(belief: Belief, step: MotionStep, start: TcpPose, cfg: MotionConfig) ->
     return Primitive("pick", step.object, None, tuple(wps), yaw_rad=grasp.yaw)
 
 
-def place_target(belief: Belief, step: MotionStep, cfg: MotionConfig, tool_yaw: float = 0.0) -> tuple[PlaceTarget, placement.Spot]:
-    """Where the held object goes and with which tool yaw and opening; raises when nowhere is clear."""
+def place_target(belief: Belief, step: MotionStep, cfg: MotionConfig, tool_yaw: float = 0.0,
+                 avoid: Sequence[tuple[float, float]] = ()) -> tuple[PlaceTarget, placement.Spot]:
+    """Where the held object goes and with which tool yaw and opening; raises when nowhere is clear.
+    ``avoid``: tray spots the arm was found not to reach."""
     kind, target = step.target_kind, step.target
     obj = belief.pose_of(step.object)
     depth = _grasp_depth(obj, cfg, belief)
     if kind == "tray" and target:
         bottom = belief.pose_of(target).top_m[2] + cfg.tray_drop_m
-        spot = placement.tray_spot(belief, step.object, target, bottom, depth, tool_yaw)
+        spot = placement.tray_spot(belief, step.object, target, bottom, depth, tool_yaw, avoid)
         what = f"into tray {target}"
     elif kind == "block" and target:
         bottom = belief.pose_of(target).top_m[2] + cfg.place_gap_m
@@ -176,13 +179,39 @@ def place_target(belief: Belief, step: MotionStep, cfg: MotionConfig, tool_yaw: 
 
 def place(belief: Belief, step: MotionStep, start: TcpPose, cfg: MotionConfig) -> Primitive:
     obj = belief.pose_of(step.object)
-    tgt, spot = place_target(belief, step, cfg, _yaw_of(start))  # the object turns with the tool
-    z = tgt.bottom_z + obj.height_m - _grasp_depth(obj, cfg, belief)
-    tcp = along_tool_x(tgt.x, tgt.y, spot.tool_yaw, belief.grasp_shifts.get(obj.scene_id, 0.0))
-    pts, clear_z = plan_traverse(belief, _xy(start), tcp, obj, cfg)
-    wps = _shape(start, tcp[0], tcp[1], z, spot.tool_yaw, cfg, Waypoint(name="open", kind="release", width_m=spot.opening_m),
-                 clear_z, pts[1:-1])
+    avoid: list[tuple[float, float]] = []
+    while True:
+        tgt, spot = place_target(belief, step, cfg, _yaw_of(start), avoid)  # the object turns with the tool
+        z = tgt.bottom_z + obj.height_m - _grasp_depth(obj, cfg, belief)
+        tcp = along_tool_x(tgt.x, tgt.y, spot.tool_yaw, belief.grasp_shifts.get(obj.scene_id, 0.0))
+        pts, clear_z = plan_traverse(belief, _xy(start), tcp, obj, cfg)
+        wps = _shape(start, tcp[0], tcp[1], z, spot.tool_yaw, cfg,
+                     Waypoint(name="open", kind="release", width_m=spot.opening_m), clear_z, pts[1:-1])
+        # A tray spot the arm cannot reach (far side of a tray at the edge of the envelope, a traverse
+        # lifted over a bottle): the next spot of the same search, before anything moves.
+        if step.target_kind != "tray" or len(avoid) >= MAX_UNREACHED_SPOTS or reachable(wps, cfg):
+            break
+        avoid.append((spot.x, spot.y))
     return Primitive("place", step.object, step.target, tuple(wps), place=tgt, yaw_rad=spot.tool_yaw)
+
+
+MAX_UNREACHED_SPOTS = 8
+
+
+def reachable(wps: Sequence[Waypoint], cfg: MotionConfig) -> bool:
+    """Does the UR3 have an inverse-kinematics solution at every posed waypoint (from home, in order)?"""
+    from plantorv.execution import kinematics
+
+    tool = tool_transform(cfg)
+    q = np.array(kinematics.UR3_HOME_Q)
+    for wp in wps:
+        if wp.pose is None:
+            continue
+        sol = kinematics.inverse(wp.pose.transform().matrix(), q, tool)
+        if sol is None:
+            return False
+        q = sol
+    return True
 
 
 def build(belief: Belief, step: MotionStep, start: TcpPose, cfg: MotionConfig) -> Primitive:

@@ -21,7 +21,7 @@ any is clear (``plantorv.knowledge.spots.room_in_tray``): the same search, so bo
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Protocol, TypeVar
 
@@ -257,11 +257,12 @@ def tray_candidates(tray: Tray, length_m: float, width_m: float, *, centre_first
 
 
 def tray_search(tray: Tray, held: Held, obs: Sequence[S], base_yaw: float, *, centre_first: bool = False,
-                hits: list[S] | None = None, wall_m: float = TRAY_WALL_M) -> Placed | None:
+                hits: list[S] | None = None, wall_m: float = TRAY_WALL_M,
+                accept: Callable[[Placed], bool] | None = None) -> Placed | None:
     """The first clear candidate for ``held`` in ``tray`` among obstacles ``obs`` (which must include
-    the tray's own walls), or None."""
+    the tray's own walls) that ``accept`` takes (execution: the arm reaches it), or None."""
     for x, y in tray_candidates(tray, held.length_m, held.width_m, centre_first=centre_first, wall_m=wall_m):
         spot = place_at(held, x, y, base_yaw, obs, hits)
-        if spot is not None:
+        if spot is not None and (accept is None or accept(spot)):
             return spot
     return None

@@ -351,3 +351,30 @@ def test_a_block_put_down_as_a_towers_base_gets_room_for_what_goes_on_it() -> No
     assert on_top is not None and math.hypot(on_top.x - spot.x, on_top.y - spot.y) < 0.005
     alone = dry_run(Plan(domain="d", state=symbolic(w), actions=(put_down,)), scene_from_world(w))[0][1][1].place
     assert alone is not None and math.hypot(alone.x - 0.30, alone.y) < 0.02  # with nothing to carry it goes back
+
+
+def test_a_tray_spot_the_arm_cannot_reach_gives_way_to_the_next_one(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A tray at the edge of the envelope, its first cell behind a traverse lifted over a bottle: the place
+    takes the next cell the UR3 reaches instead of a spot that would be refused at execution."""
+    from plantorv.execution import primitives
+
+    w = World()
+    w.add(SimObject(id="t", name="red tray", kind="tray", color="red", rgb=PALETTE["red"], size_m=(0.16, 0.12, 0.04),
+                    x=0.0, y=0.44, yaw=math.pi / 2))
+    w.add(block("b", "red", 0.25, -0.05))
+    w.add(SimObject(id="bot", name="brown bottle", kind="cylinder", color="brown", rgb=PALETTE["brown"],
+                    size_m=(0.06, 0.06, 0.19), x=0.22, y=0.17))
+    belief = Belief.from_scene(scene_from_world(w), {}, symbolic(w))
+    cfg = MotionConfig()
+    pick = build(belief, MotionStep(kind="pick", object="b"), TcpPose.top_down(0.25, 0, 0.2), cfg)
+    step = MotionStep(kind="place", object="b", target="t", target_kind="tray")
+    checked = build(belief.copy(), step, pick.end_pose, cfg)
+    assert primitives.reachable(checked.waypoints, cfg)
+    with monkeypatch.context() as m:  # the same search without the reach check: its first spot is out of reach
+        m.setattr(primitives, "reachable", lambda wps, cfg: True)
+        first = build(belief.copy(), step, pick.end_pose, cfg)
+    assert not primitives.reachable(first.waypoints, cfg)
+    assert checked.place is not None and first.place is not None
+    assert math.dist((checked.place.x, checked.place.y), (first.place.x, first.place.y)) > 0.005
+    tray_xy = (0.0, 0.44)
+    assert math.dist((checked.place.x, checked.place.y), tray_xy) < 0.06  # still in the tray

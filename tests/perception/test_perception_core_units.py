@@ -154,3 +154,17 @@ def test_depth_association_median_mad_and_fallbacks() -> None:
     (g4,) = ground(_ctx(spread), [Segment(mask=m1)], "mask-median")
     assert g4.depth_spread_mm == pytest.approx(10.0, abs=0.01)  # MAD of {500, 520, 600}-mix
     assert bbox_center_depth(np.full((5, 5), np.nan), (0, 0, 5, 5)) is None
+
+
+def test_an_exact_colour_outweighs_the_block_box_threshold() -> None:
+    """A grey box measured as a block (its sides near the block/box line) is the "Grey box", not the
+    "Black block" of the neighbouring grey and its measured shape; the shape still decides between two
+    labels of its colour."""
+    labels = ["Grey box", "Black block", "Blue tray"]
+    grey_block = Properties("grey", 0.8, "block", "large", 0.064)
+    assert max(labels, key=lambda lb: score_label(lb, grey_block)) == "Grey box"
+    black_block = Properties("black", 0.8, "block", "large", 0.06)
+    assert max(labels, key=lambda lb: score_label(lb, black_block)) == "Black block"
+    both = ["Grey box", "Grey block"]
+    assert max(both, key=lambda lb: score_label(lb, grey_block)) == "Grey block"
+    assert score_label("Grey box", grey_block) >= MIN_SCORE

@@ -19,7 +19,7 @@
                           −3 when it names only other colours
   shape words             +2 same shape family (block: block/brick/lego/cube/tower; tray: tray/bin/
                           basket/container; cylinder: cylinder/bottle/cup/can/mug; box: box/carton/
-                          package), −0.5 block↔box or block↔cylinder, −2 another family
+                          package), +0.5 block↔box, −0.5 block↔cylinder, −2 another family
   size words              +1 matching (small/little/mini/tiny vs large/big/wide/tall/long), −1 opposite
   known nouns             up to +1.5 by how close our longest extent is to the noun's typical size
                           (a charger brick ~10 cm, a plug adapter ~5 cm): tells apart labels that differ
@@ -165,8 +165,13 @@ def score_label(label: str, props: Properties) -> float:
     if families:
         if props.shape in families:
             score += 2.0
-        elif {props.shape} | families <= {"block", "box"} or {props.shape} | families <= {"block", "cylinder"}:
-            score -= 0.5  # neighbouring shapes: a box is a big block; an occluded block top can look round
+        elif {props.shape} | families <= {"block", "box"}:
+            # A box is a big or flat block, and where one ends is a threshold on measured sides: less
+            # sure than an exact colour is, so a label of our colour and the neighbouring shape beats one
+            # of the neighbouring grey and our shape (a grey box measured as a block is not "black block").
+            score += 0.5
+        elif {props.shape} | families <= {"block", "cylinder"}:
+            score -= 0.5  # an occluded block top can look round
         else:
             score -= 2.0
     for cls, ws in SIZE_WORDS.items():

@@ -29,6 +29,9 @@ HUE_SECTORS: tuple[tuple[str, float, float], ...] = (
 ACHROMATIC_CHROMA = 14.0  # below this C*ab a surface reads as white/grey/black
 WHITE_L = 84.0  # judged on the brightest quarter of the pixels (the lit face)
 BLACK_L = 32.0
+LIT_CHROMA = 18.0
+DARK_MIN_CHROMA = 8.0  # below BLACK_L, a chroma this high and DARK_CHROMA_RATIO × L* names a hue
+DARK_CHROMA_RATIO = 0.8  # a lit face this colourful names the hue of a mask whose median reads achromatic
 BROWN_CHROMA = 36.0
 COLOR_WORDS = ("red", "orange", "yellow", "green", "cyan", "blue", "purple", "pink", "brown", "white", "grey",
                "black")
@@ -56,7 +59,10 @@ def name_lab(lab: np.ndarray) -> tuple[str, float]:
     """One Lab triple → (colour name, confidence 0–1). Confidence drops near sector and chroma boundaries."""
     lightness, a, b = (float(x) for x in lab)
     chroma = math.hypot(a, b)
-    if chroma < ACHROMATIC_CHROMA:
+    # In deep shade every colour loses chroma with its lightness: a brown block in a bottle's shadow
+    # (L* 10, C* 13) is still far more colourful for its lightness than a black one (C* ~2).
+    deep_hue = lightness < BLACK_L and chroma >= DARK_MIN_CHROMA and chroma >= DARK_CHROMA_RATIO * lightness
+    if chroma < ACHROMATIC_CHROMA and not deep_hue:
         if lightness >= WHITE_L:
             name, margin = "white", (lightness - WHITE_L) / 15.0
         elif lightness <= BLACK_L:
@@ -101,7 +107,14 @@ def mask_color(rgb: np.ndarray, mask: np.ndarray, lab: np.ndarray | None = None)
         return "grey", 0.0, np.zeros(3, dtype=np.float32)
     med = np.median(values, axis=0)
     if math.hypot(float(med[1]), float(med[2])) < ACHROMATIC_CHROMA:
-        med = med.copy()
-        med[0] = float(np.percentile(values[:, 0], 75))
+        # Shading shrinks chroma: a brown or purple block whose shaded faces fill most of the mask reads
+        # grey or black by its median. Its lit quarter shows the hue, when it has one.
+        lit = values[values[:, 0] >= np.percentile(values[:, 0], 75)]
+        lit_med = np.median(lit, axis=0) if lit.shape[0] else med
+        if math.hypot(float(lit_med[1]), float(lit_med[2])) >= LIT_CHROMA:
+            med = lit_med
+        else:
+            med = med.copy()
+            med[0] = float(np.percentile(values[:, 0], 75))
     name, conf = name_lab(med)
     return name, conf, med.astype(np.float32)

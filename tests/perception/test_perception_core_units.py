@@ -168,3 +168,22 @@ def test_an_exact_colour_outweighs_the_block_box_threshold() -> None:
     both = ["Grey box", "Grey block"]
     assert max(both, key=lambda lb: score_label(lb, grey_block)) == "Grey block"
     assert score_label("Grey box", grey_block) >= MIN_SCORE
+
+
+def test_colour_names_hold_in_deep_shade_and_on_mostly_shaded_masks() -> None:
+    """A brown block in a bottle's shadow (L* 10, C* 13) is brown, not black; a black one stays black;
+    a mask whose median is grey but whose lit quarter shows a hue is named by that hue."""
+    import numpy as np
+
+    from plantorv.perception.color import mask_color, name_lab
+
+    assert name_lab(np.array([10.3, 7.0, 11.3]))[0] == "brown"
+    assert name_lab(np.array([12.0, 1.0, -1.5]))[0] == "black"
+    assert name_lab(np.array([55.0, 2.0, 3.0]))[0] == "grey"
+    # 70 % shaded purple side faces read grey-ish by the median; the lit 30 % is clearly purple
+    lab = np.zeros((40, 40, 3), np.float32)
+    lab[:28] = (30.0, 6.0, -6.0)
+    lab[28:] = (55.0, 30.0, -30.0)
+    mask = np.ones((40, 40), bool)
+    assert name_lab(np.median(lab[mask], axis=0))[0] in ("grey", "black")
+    assert mask_color(np.zeros((40, 40, 3), np.uint8), mask, lab)[0] == "purple"

@@ -111,12 +111,19 @@ def _covered(i: int, measures: list[Measure | None], segments: list[Segment]) ->
     # Our visible footprint misses the hidden back, by up to half of what rests on it: the lower block of
     # a stack seen past a neighbour may show one side face only. What rests on us starts at our top; an
     # object behind us shows its lowest visible point higher, where our top hides the rest of it.
+    # A wider object on us hides our top and the upper part of our sides too: we show a band under it,
+    # whose top lies below its bottom by up to how far it overhangs; its footprint then covers our centre.
     return any(
         j != i and o is not None and segments[j].kind_hint != "tray"
-        and m.top_m - 0.01 <= o.low_m <= m.top_m + 0.015
-        and rect_contains(m, o.center_ab, margin=0.02 + 0.5 * min(o.size_ab))
+        and (m.top_m - 0.01 <= o.low_m <= m.top_m + 0.015
+             and rect_contains(m, o.center_ab, margin=0.02 + 0.5 * min(o.size_ab))
+             or m.top_m - 0.01 <= o.low_m <= m.top_m + OVERHANG_M and min(o.size_ab) > min(m.size_ab)
+             and rect_contains(o, m.center_ab, margin=0.005))
         for j, o in enumerate(measures)
     )
+
+
+OVERHANG_M = 0.04  # how much of a narrower lower block's sides a wider one on it may hide from the camera
 
 
 def _elongated(m: Measure) -> bool:

@@ -43,8 +43,18 @@ def soak_run(root: Path, seed: int, inject: int, instruction: str = INSTRUCTION)
         "replans": max(0, len(attempts) - 1), "robot_calls": len(o.robot_calls),
         "attempt_outcomes": [a.get("outcome") for a in attempts],
         "error": o.error_lines[-1] if o.error_lines else "",
-        "world": next((str(f) for f in (out / "world_after.json", out / "world_before.json") if f.is_file()), ""),
+        "world": _last_world(out),
     }
+
+
+def _last_world(out: Path) -> str:
+    """The simulator's world at the end of the run: the run's world_after.json, else the last attempt's that
+    acted (a final attempt that found the goal already held acts on nothing and writes none), else the start."""
+    attempts = sorted(out.glob("attempt_*/world_after.json"), key=lambda f: int(f.parent.name.split("_")[1]))
+    for f in (out / "world_after.json", *reversed(attempts), out / "world_before.json"):
+        if f.is_file():
+            return str(f)
+    return ""
 
 
 def truly_done(r: dict[str, Any], task: Any) -> bool | None:
@@ -176,3 +186,18 @@ def test_every_soak_sentence_reads_as_its_kind_on_the_worlds_ground_truth() -> N
         assert {a.predicate for a in goal.atoms} - rest == want[task.kind], (seed, task, goal.atoms)
         if task.kind == "tower":  # two on/2; its bottom on the table when it stands on another block
             assert len(on) == 2 and rest <= {"on_table"}, (seed, task, goal.atoms)
+
+
+def test_the_truth_is_read_from_the_last_world_that_was_acted_on(tmp_path: Path) -> None:
+    """A run whose last attempt only verified (the goal held already) has no world_after.json of its own:
+    the soak judges it on the last attempt that acted, not as "no world"."""
+    out = tmp_path / "run"
+    for i in (1, 2, 10):
+        (out / f"attempt_{i}").mkdir(parents=True)
+    (out / "world_before.json").write_text("{}")
+    assert _last_world(out) == str(out / "world_before.json")
+    for i in (1, 2, 10):
+        (out / f"attempt_{i}" / "world_after.json").write_text("{}")
+    assert _last_world(out) == str(out / "attempt_10" / "world_after.json")  # by number, not by name
+    (out / "world_after.json").write_text("{}")
+    assert _last_world(out) == str(out / "world_after.json")

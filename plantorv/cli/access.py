@@ -24,10 +24,10 @@ def knowledge_of(scene: Scene, **kw: Any) -> Any:
 
 
 def state_with_access(scene: Scene, state: Any) -> Any:
+    """``state`` with grasp access; ``scene`` is the one the state was built from (turns completed)."""
     from plantorv.execution.targets import Belief
     from plantorv.knowledge.access import with_access
-    from plantorv.perception.footprints import complete_footprints
 
-    belief = Belief.from_scene(complete_footprints(scene), {}, state)
+    belief = Belief.from_scene(scene, {}, state)
     poses = {o.symbol: belief.poses[o.scene_id] for o in state.objects if o.scene_id in belief.poses}
     return with_access(state, poses)

@@ -52,8 +52,9 @@ def _state_and_goal(scene_file: str, instruction: str | None, goal: str | None) 
     from plantorv.knowledge.capacity import check_capacity
     from plantorv.knowledge.facts import build_state
     from plantorv.model.symbolic import Goal
+    from plantorv.perception.footprints import complete_footprints
 
-    scene = _load_scene(scene_file)
+    scene = complete_footprints(_load_scene(scene_file))  # turns from masks where the scene has none
     state = state_with_access(scene, build_state(scene))
     if goal is not None:
         g = Goal(instruction=instruction or "", atoms=_goal_atoms(goal), parser="atoms")

@@ -2,8 +2,9 @@
 
 A grasp comes from the scene's grasp pixel and depth (top-surface centre), deprojected through the
 colour intrinsics and mapped by ``T_base_camera``; the footprint and its yaw are the scene's
-(``footprint_m``, ``footprint_yaw_rad``: perception measures them), else the axis-aligned box. :class:`Belief` keeps poses up to date while the plan runs (a block placed on another is
-found where it was put, and a grasped object takes the width the gripper measured). Free spots and
+(``footprint_m``, ``footprint_yaw_rad``: perception measures them), else the axis-aligned box.
+:class:`Belief` keeps poses up to date while the plan runs (a block placed on another is found where it
+was put, and a grasped object takes the width the gripper measured). Free spots and
 grasp yaws with finger clearance are chosen in :mod:`plantorv.execution.placement`.
 """
 

@@ -299,21 +299,19 @@ Boxed = tuple[ObjectFacts, tuple[int, int, int], tuple[int, int, int]]
 def _tray_geometry(t: Boxed) -> tuple[placing.Tray, float, float]:
     """A tray's outline (work frame, metres), floor and rim heights: its turned footprint when perception
     measured the turn, else the floor it has under either reading of its box."""
-    o, c, e = t
-    x, y, z, h = _metres(t)
-    if o.obj.footprint_m is not None and o.obj.footprint_yaw_rad is not None and o.obj.position_base_m is not None:
-        tray = placing.Tray(x, y, max(o.obj.footprint_m), min(o.obj.footprint_m), o.obj.footprint_yaw_rad)
+    o = t[0].obj
+    x, y, z, sx, sy, h = _metres(t)
+    if o.footprint_m is not None and o.footprint_yaw_rad is not None and o.position_base_m is not None:
+        tray = placing.Tray(x, y, max(o.footprint_m), min(o.footprint_m), o.footprint_yaw_rad)
     else:
-        box = (o.obj.size_m[0], o.obj.size_m[1]) if _in_base(o) and o.obj.size_m is not None else (e[0] / 1000.0, e[1] / 1000.0)
-        tray = spots.unturned_tray((x, y), box, o.obj.footprint_m)
+        tray = spots.unturned_tray((x, y), (sx, sy), o.footprint_m)
     return tray, z - h / 2.0 + placing.TRAY_WALL_M, z + h / 2.0
 
 
 def _solid(t: Boxed) -> tuple[placing.Box, tuple[float, float, float, float]]:
     """An object's outline and top height (work frame), and its box (x0, y0, x1, y1)."""
     o = t[0]
-    x, y, z, h = _metres(t)
-    sx, sy = (o.obj.size_m[0], o.obj.size_m[1]) if _in_base(o) and o.obj.size_m is not None else (t[2][0] / 1000.0, t[2][1] / 1000.0)
+    x, y, z, sx, sy, h = _metres(t)
     yaw = o.obj.footprint_yaw_rad if _in_base(o) else None  # a turn is a base-frame one
     outline = spots.object_outline((x, y), (sx, sy), o.obj.footprint_m, yaw, o.type == "cylinder")
     return placing.Box(outline, z + h / 2.0), (x - sx / 2.0, y - sy / 2.0, x + sx / 2.0, y + sy / 2.0)
@@ -323,15 +321,15 @@ def _in_base(o: ObjectFacts) -> bool:
     return o.obj.position_base_m is not None and o.obj.size_m is not None
 
 
-def _metres(t: Boxed) -> tuple[float, float, float, float]:
-    """Centre (x, y, z) and height in metres: the base-frame position when the scene has one (the work frame
-    is the base frame then), else the work-frame box."""
+def _metres(t: Boxed) -> tuple[float, float, float, float, float, float]:
+    """Centre (x, y, z) and box sides (x, y, z) in metres: the base-frame box when the scene has one (the
+    work frame is the base frame then), else the work-frame box (whole millimetres)."""
     o, c, e = t
     if _in_base(o):
         assert o.obj.position_base_m is not None and o.obj.size_m is not None
-        (x, y, z), h = o.obj.position_base_m, o.obj.size_m[2]
-        return float(x), float(y), float(z), float(h)
-    return c[0] / 1000.0, c[1] / 1000.0, c[2] / 1000.0, e[2] / 1000.0
+        (x, y, z), (sx, sy, sz) = o.obj.position_base_m, o.obj.size_m
+        return float(x), float(y), float(z), float(sx), float(sy), float(sz)
+    return c[0] / 1000.0, c[1] / 1000.0, c[2] / 1000.0, e[0] / 1000.0, e[1] / 1000.0, e[2] / 1000.0
 
 
 def _room(t: Boxed, other_trays: list[Boxed], movers: list[Boxed], cells: Mapping[tuple[int, int], list[int]],

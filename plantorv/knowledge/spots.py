@@ -60,10 +60,10 @@ def unturned_tray(center_xy: tuple[float, float], size_xy: tuple[float, float],
     # and u s + v c <= b (its corners, by symmetry). The largest by area, on a fine sweep of u.
     u_max = min(a / c if c > 1e-9 else math.inf, b / s if s > 1e-9 else math.inf)
     u = np.linspace(0.0, u_max, _FLOOR_STEPS + 1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        v = np.minimum(np.where(s > 1e-9, (a - u * c) / max(s, 1e-12), np.inf),
-                       np.where(c > 1e-9, (b - u * s) / max(c, 1e-12), np.inf))
-    v = np.maximum(v, 0.0)
+    unbounded = np.full_like(u, np.inf)
+    v_long = (a - u * c) / s if s > 1e-9 else unbounded  # the long side's constraint binds v only when turned
+    v_short = (b - u * s) / c if c > 1e-9 else unbounded
+    v = np.maximum(np.minimum(v_long, v_short), 0.0)
     k = int(np.argmax(u * v))
     return _square_tray(center_xy, float(u[k]) + wall_m, float(v[k]) + wall_m)
 

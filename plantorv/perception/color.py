@@ -29,9 +29,9 @@ HUE_SECTORS: tuple[tuple[str, float, float], ...] = (
 ACHROMATIC_CHROMA = 14.0  # below this C*ab a surface reads as white/grey/black
 WHITE_L = 84.0  # judged on the brightest quarter of the pixels (the lit face)
 BLACK_L = 32.0
-LIT_CHROMA = 18.0
+LIT_CHROMA = 18.0  # a lit face this colourful names the hue of a mask whose median reads achromatic
 DARK_MIN_CHROMA = 8.0  # below BLACK_L, a chroma this high and DARK_CHROMA_RATIO × L* names a hue
-DARK_CHROMA_RATIO = 0.8  # a lit face this colourful names the hue of a mask whose median reads achromatic
+DARK_CHROMA_RATIO = 0.8
 BROWN_CHROMA = 36.0
 COLOR_WORDS = ("red", "orange", "yellow", "green", "cyan", "blue", "purple", "pink", "brown", "white", "grey",
                "black")

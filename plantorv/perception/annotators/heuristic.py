@@ -115,10 +115,10 @@ def _covered(i: int, measures: list[Measure | None], segments: list[Segment]) ->
     # whose top lies below its bottom by up to how far it overhangs; its footprint then covers our centre.
     return any(
         j != i and o is not None and segments[j].kind_hint != "tray"
-        and (m.top_m - 0.01 <= o.low_m <= m.top_m + 0.015
-             and rect_contains(m, o.center_ab, margin=0.02 + 0.5 * min(o.size_ab))
-             or m.top_m - 0.01 <= o.low_m <= m.top_m + OVERHANG_M and min(o.size_ab) > min(m.size_ab)
-             and rect_contains(o, m.center_ab, margin=0.005))
+        and ((m.top_m - 0.01 <= o.low_m <= m.top_m + 0.015
+              and rect_contains(m, o.center_ab, margin=0.02 + 0.5 * min(o.size_ab)))
+             or (m.top_m - 0.01 <= o.low_m <= m.top_m + OVERHANG_M and min(o.size_ab) > min(m.size_ab)
+                 and rect_contains(o, m.center_ab, margin=0.005)))
         for j, o in enumerate(measures)
     )
 

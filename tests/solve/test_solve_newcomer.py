@@ -163,3 +163,20 @@ def test_the_solve_summary_counts_atoms_and_says_simulated_seconds(tmp_path: Pat
     n = sum(not k.endswith("(re-grounded)") for k in goal)
     assert f"all {n} goal atoms hold" in r.err and f"all {len(goal)} goal" not in r.err.replace(f"all {n} goal", "")
     assert " s simulated, " in r.err
+
+
+def test_a_network_backend_without_its_key_or_endpoint_is_refused_before_any_photo(
+        tmp_path: Path, cli, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """Availability is judged with the run's options: the public VLM without its key, an LLM parser with
+    neither endpoint nor key — one line, exit 2, no run folder."""
+    for var in ("OPENAI_API_KEY", "ANTHROPIC_API_KEY", "PLANTORV_LLM_ENDPOINT", "PLANTORV_LLM_API_KEY"):
+        monkeypatch.delenv(var, raising=False)
+    out = tmp_path / "run"
+    assert_one_line_error(cli("solve", INSTRUCTION, "--annotator", "openai", "-o", out),
+                          "annotator 'openai' cannot run", "OPENAI_API_KEY")
+    assert not out.exists()
+    config = tmp_path / "llm.toml"
+    config.write_text('[knowledge]\nparser = "llm"\n', encoding="utf-8")
+    assert_one_line_error(cli("solve", INSTRUCTION, "--config", config, "-o", out),
+                          "instruction parser 'llm' cannot run", "no endpoint or API key")
+    assert not out.exists()

@@ -293,10 +293,29 @@ class SimRobot(Robot):
         m = self._world_tcp()
         oid, self._held = self._held, None
         x, y = float(m[0, 3] + self._held_shift * m[0, 0]), float(m[1, 3] + self._held_shift * m[1, 0])
+        yaw = _yaw(m[:3, :3]) + self._held_yaw_offset
         try:
-            self.world.place(oid, x, y, _yaw(m[:3, :3]) + self._held_yaw_offset)
+            self.world.place(oid, x, y, yaw)
         except SimError as exc:
-            raise RobotError(f"released {oid!r} at ({m[0, 3]:.3f}, {m[1, 3]:.3f}) but it cannot rest there: {exc}") from exc
+            # Open fingers hold nothing: the object tips off what it hit and lands close by.
+            landed = self._fall(oid, x, y, yaw)
+            where = "" if landed is None else f"; it fell to ({landed[0]:.3f}, {landed[1]:.3f})"
+            raise RobotError(f"released {oid!r} at ({m[0, 3]:.3f}, {m[1, 3]:.3f}) but it cannot rest there: {exc}{where}") from exc
+
+    def _fall(self, oid: str, x: float, y: float, yaw: float) -> tuple[float, float] | None:
+        """Where a dropped object comes to rest: the nearest spot around (x, y) it can settle on."""
+        for dist in np.arange(0.01, 0.151, 0.01):
+            for k in range(16):
+                ang = k * math.pi / 8.0
+                px, py = x + float(dist) * math.cos(ang), y + float(dist) * math.sin(ang)
+                try:
+                    self.world.place(oid, px, py, yaw + 0.2)
+                except SimError:
+                    continue
+                log.info("sim: %s fell to (%.3f, %.3f)", oid, px, py)
+                return px, py
+        self._held = oid  # nowhere to land within reach of the fall: it stays between the fingers
+        return None
 
     def _gripper_state(self) -> GripperState:
         return GripperState(moving=self._grip is not None, object_detected=self._held is not None, width_m=self._width)

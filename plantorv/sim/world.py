@@ -169,6 +169,7 @@ class World:
         """Rest height and support of ``o`` dropped straight down at its (x, y, yaw)."""
         fp = o.footprint()
         z, support = 0.0, "table"
+        walls: list[SimObject] = []  # trays whose wall the footprint crosses
         for other in self.placed:
             ofp = other.footprint()
             if not fp.overlaps(ofp):
@@ -177,13 +178,18 @@ class World:
                 if o.kind == "tray":
                     raise SimError(f"{o.id!r} at ({o.x:.3f}, {o.y:.3f}) would overlap tray {other.id!r}; trays stand on the table")
                 if not ofp.shrunk(other.wall_m).contains(fp):
-                    raise SimError(
-                        f"{o.id!r} at ({o.x:.3f}, {o.y:.3f}) would hit the wall of tray {other.id!r}; "
-                        "place it fully inside the tray or clear of it"
-                    )
+                    walls.append(other)
             h = other.surface_z
             if h > z + _EPS:
                 z, support = h, other.id
+        # A wall is in the way only of what would come to rest below its rim: a block set on a tower
+        # beside a tray may overhang the wall.
+        for tray in walls:
+            if z < tray.top_z - _EPS:
+                raise SimError(
+                    f"{o.id!r} at ({o.x:.3f}, {o.y:.3f}) would hit the wall of tray {tray.id!r}; "
+                    "place it fully inside the tray or clear of it"
+                )
         if support != "table":
             base = self._objects[support]
             if o.kind == "tray":

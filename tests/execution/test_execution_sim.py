@@ -13,7 +13,7 @@ from plantorv.execution.sim_robot import SimRobot
 from plantorv.model.plan import MotionStep, Plan, PlanAction
 from plantorv.model.symbolic import Atom
 from plantorv.sim.scenes import load_world
-from tests.execution.execfixtures import move_to_tray, scene_from_world, sort_plan, sort_world
+from tests.execution.execfixtures import block, move_to_tray, scene_from_world, sort_plan, sort_world
 
 
 def test_forward_and_inverse_kinematics_agree() -> None:
@@ -172,3 +172,16 @@ def test_fingers_landing_on_an_object_cause_a_protective_stop() -> None:
     report = execute_plan(plan, scene, robot, speed=0.25)
     assert not report.success and "protective stop: a finger hit 'bar'" in (report.reason or "")
     assert w.get("bar").support == "table" and robot.commands[-1] == "stop"
+
+
+def test_an_object_let_go_where_it_cannot_rest_falls_close_by_and_stays_in_sight() -> None:
+    # Seed 5052 of the varied soak: the world kept a released block "held", so no later photo saw it.
+    w = sort_world()
+    scene = scene_from_world(w)
+    t = w.get("t_red")
+    w.add(block("intruder", "green", t.x + 0.005, t.y + 0.035, size=0.03))  # put there after the photo
+    robot = SimRobot(w)
+    report = execute_plan(sort_plan(w), scene, robot, speed=0.25)
+    assert not report.success and "cannot rest there" in (report.reason or "") and "it fell to" in (report.reason or "")
+    assert robot.holding is None and "b_red" in {o.id for o in w.placed}
+    w.check()

@@ -231,3 +231,17 @@ def test_random_worlds_leave_the_home_pose_free() -> None:
         for o in random_world(seed).placed:
             if o.top_z > HOME_TOOL_Z - 0.02:
                 assert not o.footprint().contains_point(*HOME_TOOL_XY, tol=0.07), (seed, o.id)
+
+
+def test_a_block_above_a_trays_rim_may_overhang_its_wall() -> None:
+    # Seed 5052 of the varied soak: a wide block set on a tower beside a tray was refused for the wall
+    # 6 cm below it.
+    w = World(name="overhang")
+    w.add(tray("t"), 0.30, 0.15)  # 0.16 x 0.12, walls 4 cm high: its -x wall is at x = 0.22
+    w.add(block("lo", 0.05), 0.19, 0.15)
+    w.add(block("mid", 0.04, "green"), 0.19, 0.15)
+    top = w.add(block("top", 0.07, "yellow"), 0.20, 0.15)  # reaches 1.5 cm over the wall, 9 cm up
+    assert top.support == "mid" and top.z == pytest.approx(0.09)
+    w.check()
+    with pytest.raises(SimError, match="wall of tray"):
+        w.add(block("low", 0.04, "pink"), 0.30, 0.09)  # on the table across the -y wall: below its rim

@@ -24,6 +24,7 @@ from plantorv.execution.clearance import (
 )
 from plantorv.execution.robot import GRIPPER_MAX_WIDTH_M
 from plantorv.execution.targets import Belief, ObjectPose
+from plantorv.geometry.footprint import Footprint
 from plantorv.geometry.grasping import (  # noqa: F401
     PAD_EDGE_MARGIN_M,
     Grasp,
@@ -33,6 +34,8 @@ from plantorv.geometry.grasping import (  # noqa: F401
     hit_names,
 )
 from plantorv.geometry.placing import (  # noqa: F401  (the tray search is shared with knowledge's room(T))
+    FINGER_THICKNESS_M,
+    GRIP_CLEARANCE_M,
     MIN_GRIP_MARGIN_M,
     SLOT_GAP_M,
     SPOT_STEP_M,
@@ -107,6 +110,12 @@ class _Search:
 
 
 AVOID_M = 0.01  # a spot this close to one the arm does not reach is skipped too
+STACK_SLACK_M = 0.005  # how far off its support's centre a stacked block may go, and a tower's room is kept for
+
+
+def _slack(reach: float) -> list[tuple[float, float]]:
+    """(0, 0), then the eight offsets of length ``reach`` around it."""
+    return [(0.0, 0.0)] + [(reach * math.cos(k * math.pi / 4), reach * math.sin(k * math.pi / 4)) for k in range(8)]
 
 
 def _squared(tool_yaw: float, base: float) -> float:
@@ -173,16 +182,51 @@ def table_spot(belief: Belief, symbol: str, reach: tuple[float, float], bottom_z
             cands.append((far, math.hypot(x - me.xy[0], y - me.xy[1]), x, y))
     cands.sort()
     search = _Search(belief, symbol, bottom_z, grasp_depth_m, (0.0, 0.0), reach[1])
+    search.obs.extend(_towers_to_come(belief, symbol))
     rest = [p for p in belief.poses.values() if p.scene_id != me.scene_id]
     clear_now: dict[str, tuple[str, ...] | None] = {}  # neighbour → what hems it with ``me`` lifted (the same for every spot)
-    above = [_Search(belief, u, bottom_z + me.height_m, grasp_depth(belief.pose_of(u)), (0.0, 0.0), reach[1], exclude=(me.scene_id,))
-             for u in belief.stack_arrivals.get(symbol, ()) if belief.scene_id(u) in belief.poses]
+    above = [_Search(belief, u, bottom_z + lift, grasp_depth(belief.pose_of(u)), (0.0, 0.0), reach[1], exclude=(me.scene_id, *under))
+             for u, lift, under in _tower_above(belief, symbol, me.height_m)]
     for _, _, x, y in cands:
         spot = search.try_spot(x, y, tool_yaw)
         if spot is not None and not _hems(me, spot, bottom_z, rest, clear_now) \
-                and all(s.try_spot(x, y, spot.object_yaw) is not None for s in above):
+                and all(s.try_spot(x + dx, y + dy, spot.object_yaw) is not None for s in above for dx, dy in _slack(STACK_SLACK_M)):
             return spot
     raise ExecutionError(f"no free table spot within reach to put {symbol!r} down")
+
+
+def _tower_above(belief: Belief, symbol: str, height_m: float) -> list[tuple[str, float, tuple[str, ...]]]:
+    """Every block the plan stacks on ``symbol`` or on what goes onto it, with the height of its bottom
+    above ``symbol``'s bottom and the scene ids below it: a wider block two levels up needs room too."""
+    out: list[tuple[str, float, tuple[str, ...]]] = []
+    todo: list[tuple[str, float, tuple[str, ...]]] = [(symbol, height_m, ())]
+    while todo:
+        low, lift, under = todo.pop()
+        for u in belief.stack_arrivals.get(low, ()):
+            if belief.scene_id(u) not in belief.poses or any(u == seen for seen, _, _ in out) or u == symbol:
+                continue
+            p = belief.pose_of(u)
+            out.append((u, lift, under))
+            todo.append((u, lift + p.height_m, (*under, p.scene_id)))
+    return out
+
+
+def _towers_to_come(belief: Belief, symbol: str) -> list[Obstacle]:
+    """The room every other tower of the plan will take, as if built: each block stacked there, squared
+    out by the open fingers around it at either yaw. An object put aside must not crowd a tower still to
+    come (it would stand where a wider block two levels up, or the fingers placing it, have to go)."""
+    out: list[Obstacle] = []
+    for base in belief.stack_arrivals:
+        if base == symbol or belief.scene_id(base) not in belief.poses:
+            continue
+        b = belief.pose_of(base)
+        for u, lift, _ in _tower_above(belief, base, b.height_m):
+            if u == symbol:
+                continue
+            p = belief.pose_of(u)
+            half = max(p.length_m, p.width_m) / 2.0 + FINGER_THICKNESS_M + GRIP_CLEARANCE_M / 2.0
+            out.append(Obstacle(p.scene_id, Footprint(b.xy[0], b.xy[1], half, half, b.yaw_rad, False), b.bottom_z + lift + p.height_m))
+    return out
 
 
 def _hems(me: ObjectPose, spot: Spot, bottom_z: float, rest: list[ObjectPose], clear_now: dict[str, tuple[str, ...] | None]
@@ -216,8 +260,12 @@ def _blockers_of(q: ObjectPose, rest: list[ObjectPose], tip: float) -> tuple[str
 
 def block_spot(belief: Belief, symbol: str, lower_symbol: str, bottom_z: float, grasp_depth_m: float, tool_yaw: float) -> Spot:
     lower: ObjectPose = belief.pose_of(lower_symbol)
-    search = _Search(belief, symbol, bottom_z, grasp_depth_m, lower.xy, 0.0)
-    spot = search.try_spot(*lower.xy, _squared(tool_yaw, lower.yaw_rad))
+    search = _Search(belief, symbol, bottom_z, grasp_depth_m, lower.xy, 0.0, exclude=(lower.scene_id,))
+    base_yaw = _squared(tool_yaw, lower.yaw_rad)
+    # Centred first; then a few millimetres off centre (the centre stays well on the top face), which
+    # frees fingers that just touch a neighbour.
+    reach = min(STACK_SLACK_M, 0.25 * min(lower.length_m, lower.width_m))
+    spot = search.first(((lower.xy[0] + dx, lower.xy[1] + dy) for dx, dy in _slack(reach)), base_yaw)
     if spot is None:
         raise ExecutionError(
             f"cannot place {symbol!r} on top of {lower_symbol}: {hit_names(search.hits, belief.names)} would be touched by it or the opening fingers"

@@ -32,7 +32,7 @@ from plantorv.geometry.footprint import TRAY_WALL_M, Footprint
 __all__ = [
     "ELONGATED_RATIO", "FINGER_CLEARANCE_M", "FINGER_DEPTH_M", "FINGER_PAD_HEIGHT_M", "FINGER_PAD_WIDTH_M", "FINGER_THICKNESS_M",
     "GRIPPER_MAX_WIDTH_M", "GRIP_CLEARANCE_M", "MIN_GRIP_MARGIN_M", "OBJECT_CLEARANCE_M", "SLOT_GAP_M",
-    "SPOT_STEP_M", "TRAY_DROP_M", "TRAY_WALL_M", "Held", "Placed", "Solid", "Tray", "finger_footprints",
+    "SECOND_SUPPORT_M", "SPOT_STEP_M", "TRAY_DROP_M", "TRAY_WALL_M", "Held", "Placed", "Solid", "Tray", "finger_footprints",
     "first_hit", "openings", "place_at", "slot_centres", "tray_candidates", "tray_search", "tray_walls",
 ]
 
@@ -57,6 +57,9 @@ OBJECT_CLEARANCE_M = 0.005
 FINGER_DEPTH_M = 0.015  # how far below an object's top the fingertips close
 TRAY_DROP_M = 0.01  # release this far above a tray floor
 SPOT_STEP_M = 0.004  # candidate spacing
+# A neighbour whose top is this close below the bottom of what is put down would carry it too (resting
+# on two things, it tilts): it is in the way like a taller one. The support itself is not an obstacle.
+SECOND_SUPPORT_M = 0.005
 SLOT_GAP_M = 0.012  # extra gap between tray cells, so neighbours stay apart in the next photo
 
 
@@ -200,7 +203,7 @@ def place_at(held: Held, x: float, y: float, base_yaw: float, obs: Sequence[S], 
     down at (x, y) touches nothing; what was in the way is appended to ``hits``."""
     for tool_yaw in (base_yaw, base_yaw + math.pi / 2):
         obj_yaw = tool_yaw - held.offset_rad
-        hit = first_hit([held.body(x, y, obj_yaw)], obs, held.bottom_z + 1e-3, OBJECT_CLEARANCE_M)
+        hit = first_hit([held.body(x, y, obj_yaw)], obs, held.bottom_z - SECOND_SUPPORT_M, OBJECT_CLEARANCE_M)
         if hit is not None:
             if hits is not None:
                 hits.append(hit)

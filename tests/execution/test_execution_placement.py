@@ -146,23 +146,34 @@ def test_turned_blocks_width_comes_from_the_axis_aligned_size_and_mask_yaw() -> 
     assert pose.width_m == pytest.approx(0.045, abs=0.004) and pose.length_m == pytest.approx(0.045, abs=0.004)
 
 
-def test_place_on_a_block_checks_the_opening_fingers() -> None:
+@pytest.mark.parametrize("gap", [0.047, 0.052])
+def test_place_on_a_block_checks_the_opening_fingers(gap: float) -> None:
+    # Walls either side at ``gap``: at 47 mm no place on the block frees the fingers; at 52 mm one 5 mm
+    # off its centre does.
     w = World(name="stack")
     w.add(block("low", "red", 0.30, 0.0))
     w.add(SimObject(id="wall", name="grey box", kind="box", color="grey", rgb=PALETTE["grey"], size_m=(0.03, 0.03, 0.12),
-                    x=0.30, y=0.052))
+                    x=0.30, y=gap))
     w.add(SimObject(id="wall2", name="grey box", kind="box", color="grey", rgb=PALETTE["grey"], size_m=(0.03, 0.03, 0.12),
-                    x=0.352, y=0.0))
+                    x=0.30 + gap, y=0.0))
     w.add(block("up", "blue", 0.22, -0.10))
     belief = Belief.from_scene(scene_from_world(w), {}, SymbolicState())
     cfg = MotionConfig()
     pick = build(belief, MotionStep(kind="pick", object="up"), TcpPose.top_down(0.25, 0, 0.2), cfg)
-    with pytest.raises(ExecutionError, match=r"cannot place 'up' on top of low.*'wall"):
-        build(belief, MotionStep(kind="place", object="up", target="low", target_kind="block"), pick.end_pose, cfg)
+    place = MotionStep(kind="place", object="up", target="low", target_kind="block")
     state = symbolic(w).model_copy(update={"atoms": (Atom(predicate="clear", args=("low",)),)})
     robot = SimRobot(w)
-    report = execute_plan(Plan(domain="d", state=state, actions=(_move(0, "up", "low", "block"),)), scene_from_world(w), robot, speed=0.25)
-    assert not report.success and _no_motion(robot)
+    plan = Plan(domain="d", state=state, actions=(_move(0, "up", "low", "block"),))
+    if gap < 0.05:
+        with pytest.raises(ExecutionError, match=r"cannot place 'up' on top of low.*'wall"):
+            build(belief, place, pick.end_pose, cfg)
+        report = execute_plan(plan, scene_from_world(w), robot, speed=0.25)
+        assert not report.success and _no_motion(robot)
+        return
+    spot = build(belief, place, pick.end_pose, cfg).place
+    assert spot is not None and 0.004 < math.hypot(spot.x - 0.30, spot.y) < 0.0055
+    report = execute_plan(plan, scene_from_world(w), robot, speed=0.25)
+    assert report.success and w.get("up").support == "low"
 
 
 # Only the measured case: tray slots now space objects by whole cells, so a 9 mm size error no longer
@@ -378,3 +389,49 @@ def test_a_tray_spot_the_arm_cannot_reach_gives_way_to_the_next_one(monkeypatch:
     assert math.dist((checked.place.x, checked.place.y), (first.place.x, first.place.y)) > 0.005
     tray_xy = (0.0, 0.44)
     assert math.dist((checked.place.x, checked.place.y), tray_xy) < 0.06  # still in the tray
+
+
+def _stack(index: int, obj: str, lower: str) -> PlanAction:
+    return PlanAction(index=index, name="stack", parameters=("arm1", obj, lower), start=5.1 * index, duration=5.0,
+                      steps=(MotionStep(kind="pick", object=obj), MotionStep(kind="place", object=obj, target=lower, target_kind="block")))
+
+
+def test_a_towers_base_gets_room_for_a_wider_block_two_levels_up() -> None:
+    # Seed 5052 of the varied soak: the base had room for the block on it, not for the wider one above.
+    w = World(name="posts2")
+    w.add(block("p", "red", 0.30, 0.0, size=0.03))
+    for dx, dy in ((0.065, 0.0), (-0.065, 0.0), (0.0, 0.065), (0.0, -0.065)):
+        w.add(SimObject(id=f"post{dx}{dy}", name="grey box", kind="box", color="grey", rgb=PALETTE["grey"],
+                        size_m=(0.04, 0.04, 0.15), x=0.30 + dx, y=dy))
+    w.add(block("m", "green", 0.22, 0.18, size=0.03))
+    w.add(block("x", "blue", 0.22, -0.18, size=0.06))
+    put_down = PlanAction(index=0, name="pick_up_put_down", parameters=("arm1", "p"), start=0.0, duration=5.0,
+                          steps=(MotionStep(kind="pick", object="p"), MotionStep(kind="place", object="p", target_kind="table")))
+    plan = Plan(domain="d", state=symbolic(w), actions=(put_down, _stack(1, "m", "p"), _stack(2, "x", "m")))
+    steps = dry_run(plan, scene_from_world(w))
+    spot = steps[0][1][1].place
+    assert spot is not None and math.hypot(spot.x - 0.30, spot.y) > 0.05  # not back between the posts
+    report = execute_plan(plan, scene_from_world(w), SimRobot(w), speed=0.25)
+    assert report.success, report.summary()
+    assert w.support_chain("x") == ["x", "m", "p"]
+
+
+def test_a_block_put_aside_keeps_clear_of_a_tower_still_to_come() -> None:
+    # Seed 5052: one block was put down, then another beside it, then a wide block could not go onto the
+    # first: the second stood where its fingers had to open.
+    w = World(name="aside2")
+    w.add(block("a", "red", 0.30, 0.0, size=0.03))
+    w.add(block("b", "yellow", 0.30, 0.0, size=0.03))  # on a
+    w.add(block("c", "green", 0.34, 0.0, size=0.03))
+    w.add(block("d", "black", 0.34, 0.0, size=0.03))  # on c
+    w.add(block("x", "blue", 0.22, -0.20, size=0.06))
+    assert w.get("b").support == "a" and w.get("d").support == "c"
+
+    def aside(i: int, o: str) -> PlanAction:
+        return PlanAction(index=i, name="unstack_put_down", parameters=("arm1", o), start=5.1 * i, duration=5.0,
+                          steps=(MotionStep(kind="pick", object=o), MotionStep(kind="place", object=o, target_kind="table")))
+
+    plan = Plan(domain="d", state=symbolic(w), actions=(aside(0, "b"), aside(1, "d"), _stack(2, "x", "b")))
+    report = execute_plan(plan, scene_from_world(w), SimRobot(w), speed=0.25)
+    assert report.success, report.summary()
+    assert w.get("x").support == "b"

@@ -54,9 +54,34 @@ def base_xy(o: ObjectSymbol) -> tuple[float, float] | None:
     return float(o.position_m[0]), float(o.position_m[1])
 
 
+# Rectangular solids told apart only by a threshold on measured sides: the shaded band of a block in a
+# stack can measure as a box, so the record's word decides between them.
+_SOLIDS = frozenset({"block", "box"})
+
+
+def same_type(seen: str, known: str) -> bool:
+    """Could an object perceived of type ``seen`` be one the record knows of type ``known``?"""
+    return seen in (known, "unknown") or {seen, known} <= _SOLIDS
+
+
 def _same_kind(seen: ObjectSymbol, known: ObjectSymbol) -> bool:
-    """Of the known object's type, or of no type the annotator would stand by ("Unknown object")."""
-    return seen.type in (known.type, "unknown") or (seen.tag or "").strip().lower().startswith("unknown")
+    """Of the known object's type (a block or a box either way), or of no type the annotator would stand
+    by ("Unknown object")."""
+    return same_type(seen.type, known.type) or (seen.tag or "").strip().lower().startswith("unknown")
+
+
+def bottom_z(o: ObjectSymbol) -> float | None:
+    """Height of the bottom of ``o``'s box in the base frame (None: no box there)."""
+    if o.position_m is None or o.size_m is None or o.frame != "base":
+        return None
+    return float(o.position_m[2] - o.size_m[2] / 2.0)
+
+
+def _same_floor(seen: ObjectSymbol, known: ObjectSymbol) -> bool:
+    """Does ``seen`` stand on what ``known`` stood on (bottoms within the contact tolerance of
+    relations.lp, 15 mm)? True when either has no box to tell."""
+    a, b = bottom_z(seen), bottom_z(known)
+    return a is None or b is None or abs(a - b) <= 0.015
 
 
 def expected_places(before: SymbolicState, final_atoms: Iterable[Atom], moved: set[str]
@@ -109,6 +134,8 @@ def reidentify(before: SymbolicState, after: Scene, after_state: SymbolicState, 
             axy = base_xy(a)
             if a.scene_id in renamed or not _same_kind(a, p) or extra.get(class_of(a), 0) <= 0 or axy is None:
                 continue
+            if p.symbol not in moved and not _same_floor(a, p):
+                continue  # it stands where p stood, but higher up: on p, not p (the block put on it)
             d = math.hypot(axy[0] - ex, axy[1] - ey)
             if d <= radius and (best is None or d < best[0]):
                 best = (d, a)

@@ -22,11 +22,12 @@ The notes say what was corrected; nothing changes when the photo agrees with the
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Iterable, Mapping
 
 import numpy as np
 
-from plantorv.knowledge.track import NEAR_M, class_of, next_object_id, retagged
+from plantorv.knowledge.track import NEAR_M, class_of, next_object_id, retagged, same_type
 from plantorv.logs import get_logger
 from plantorv.model.scene import Scene, SceneObject
 from plantorv.model.symbolic import Atom, ObjectSymbol, SymbolicState
@@ -62,6 +63,7 @@ def resolve_stacks(before_scene: Scene, before: SymbolicState, after: Scene, aft
     objects = list(after.objects)
     notes: list[str] = []
     used: set[str] = set()
+    missing = Counter(class_of(o) for o in before.objects) - Counter(class_of(o) for o in seen)
     for a in sorted(final_atoms, key=str):
         if a.predicate != "on" or a.args[0] not in moved or not {*a.args} <= set(objs_b):
             continue  # only the stacks the robot built
@@ -83,11 +85,21 @@ def resolve_stacks(before_scene: Scene, before: SymbolicState, after: Scene, aft
             continue
         merged = _merged(here, x, p, pb, h_x)
         if merged is not None:
-            objects = retagged(_split(objects, before_scene, merged, p, pb[3] + h_x, h_x, where, after), {merged.scene_id: x})
+            top = min(pb[3] + h_x, _box(merged)[3])  # type: ignore[index]
+            objects = retagged(_split(objects, before_scene, merged, p, top, top - pb[3], where, after), {merged.scene_id: x})
             used.add(merged.scene_id)
             notes.append(f"{merged.scene_id} ({merged.tag or merged.type}) reaches from {p.symbol}'s bottom to its "
                          f"top plus {x.symbol}'s height: taken as {x.symbol} on {p.symbol}, "
                          + ("where the robot put it" if where else "which has not moved"))
+            continue
+        if missing[class_of(p)] > 0 and class_of(x) not in missing:
+            up = _held_up(here, x, pb)
+            if up is not None:  # X rests at P's top height where P is: P is under it, out of sight
+                objects = _restore(objects, before_scene, p, where, after)
+                used.add(up.scene_id)
+                missing[class_of(p)] -= 1
+                notes.append(f"{up.scene_id} ({up.tag or up.type}) rests at {p.symbol}'s top height where {x.symbol} was put "
+                             f"on it: {p.symbol} is taken as under it, out of sight")
     for n in notes:
         log.info("stack re-read: %s", n)
     return (after.model_copy(update={"objects": tuple(objects)}), notes) if notes else (after, [])
@@ -101,8 +113,19 @@ def _merged(here: list[ObjectSymbol], x: ObjectSymbol, p: ObjectSymbol, pb: tupl
     if any(abs(b[2] - pb[3]) <= Z_TOL_M for _, b in boxes):
         return None  # something stands on P's top face: the stack is seen apart
     for o, b in boxes:
+        # Its top at P's top plus X's height — or lower, down to a block standing clear of P's top: X's
+        # height as first measured may include what stood hidden under it then.
         if class_of(o) in (class_of(x), class_of(p)) and abs(b[2] - pb[2]) <= Z_TOL_M \
-                and abs(b[3] - (pb[3] + h_x)) <= Z_TOL_M:
+                and pb[3] + Z_TOL_M < b[3] <= pb[3] + h_x + Z_TOL_M:
+            return o
+    return None
+
+
+def _held_up(here: list[ObjectSymbol], x: ObjectSymbol, pb: tuple[float, float, float, float]) -> ObjectSymbol | None:
+    """An object of ``x``'s class whose bottom is at the top of ``p``'s box (``pb``): something holds it up there."""
+    for o in here:
+        b = _box(o)
+        if b is not None and class_of(o) == class_of(x) and abs(b[2] - pb[3]) <= Z_TOL_M:
             return o
     return None
 
@@ -112,11 +135,11 @@ def _swapped(here: list[ObjectSymbol], x: ObjectSymbol, p: ObjectSymbol, pb: tup
     """A lower object with ``p``'s box and one of ``x``'s height on it, not both of the record's classes."""
     for lo in here:
         lb = _box(lo)
-        if lb is None or lo.type not in (p.type, "unknown") or abs(lb[2] - pb[2]) > Z_TOL_M or abs(lb[3] - pb[3]) > Z_TOL_M:
+        if lb is None or not same_type(lo.type, p.type) or abs(lb[2] - pb[2]) > Z_TOL_M or abs(lb[3] - pb[3]) > Z_TOL_M:
             continue
         for up in here:
             ub = _box(up)
-            if up is lo or ub is None or up.type not in (x.type, "unknown"):
+            if up is lo or ub is None or not same_type(up.type, x.type):
                 continue
             if abs(ub[2] - lb[3]) <= Z_TOL_M and abs((ub[3] - ub[2]) - h_x) <= Z_TOL_M \
                     and (class_of(lo), class_of(up)) != (class_of(p), class_of(x)):
@@ -135,6 +158,13 @@ def _split(objects: list[SceneObject], before_scene: Scene, merged: ObjectSymbol
             o = o.model_copy(update={"position_base_m": (cx, cy, top_m - h_x / 2.0),
                                      "size_m": (o.size_m[0], o.size_m[1], h_x)})
         out.append(o)
+    return _restore(out, before_scene, p, where, after)
+
+
+def _restore(out: list[SceneObject], before_scene: Scene, p: ObjectSymbol, where: tuple[float, float, float, float, float] | None,
+             after: Scene) -> list[SceneObject]:
+    """``out`` with ``p`` as it was seen before: where it stood, or where the robot put it (``where``; no
+    mask of its own then, its outline is under the other)."""
     old = next((o for o in before_scene.objects if o.id == p.scene_id), None)
     if old is None:
         return out

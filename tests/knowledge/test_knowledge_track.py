@@ -95,3 +95,28 @@ def test_a_goal_naming_an_object_no_longer_seen_is_not_carried() -> None:
     before = build_kb(_scene(BEFORE)).state
     after = build_kb(_scene([tray("t1", "blue", (0.30, 0.15)), block("r2", "red", (0.2, 0.05))])).state
     assert carry_goal((_atom("on(red_block,white_block)"),), before, after) is None
+
+
+def test_a_block_read_as_a_box_of_another_colour_where_the_record_puts_it_is_that_block() -> None:
+    # Seed 5143 of the varied soak: the white middle block of a tower, in the shade of the block on it, was
+    # the "grey box" (a block and a box differ only by a threshold on measured sides).
+    before = build_kb(_scene(BEFORE)).state
+    objs = _after()
+    objs[1] = obj("w2", "grey box", (0.251, -0.099), 0.0, BLOCK, color="grey", shape="box")
+    after_scene = _scene(objs)
+    fixed, notes = reidentify(before, after_scene, build_kb(after_scene).state, set(), moved={"red_block"})
+    assert len(notes) == 1 and {o.id: o for o in fixed.objects}["w2"].tag == "white block"
+    objs[1] = obj("w2", "grey cup", (0.251, -0.099), 0.0, BLOCK, color="grey", shape="cylinder")  # not a solid of its kind
+    after_scene = _scene(objs)
+    assert reidentify(before, after_scene, build_kb(after_scene).state, set(), moved={"red_block"})[1] == []
+
+
+def test_of_two_objects_where_an_unmoved_block_stood_the_one_on_its_floor_is_it() -> None:
+    # Seed 5158: the block the robot put on the lost one stands nearer its centre, but higher up.
+    before = build_kb(_scene(BEFORE)).state
+    after_scene = _scene([tray("t1", "blue", (0.30, 0.15)), block("w2", "red", (0.254, -0.103)),
+                          block("r2", "red", (0.25, -0.10), bottom=BLOCK[2])])
+    final = {_atom("on(red_block,white_block)"), _atom("on_table(white_block)")}
+    fixed, notes = reidentify(before, after_scene, build_kb(after_scene).state, final, moved={"red_block"})
+    assert len(notes) == 1 and notes[0].startswith("w2 ")
+    assert {o.id: o.tag for o in fixed.objects} == {"t1": "blue tray", "w2": "white block", "r2": "red block"}

@@ -161,3 +161,30 @@ def test_a_tray_the_photo_counts_right_or_a_mask_too_long_for_two_is_left_alone(
     one = {_atom("in(yellow_block_1,red_tray)")}
     fixed, notes = resolve_trays(before, build_kb(before).state, after, build_kb(after).state, one)
     assert notes == [] and fixed is after
+
+
+def test_one_mask_for_a_stack_whose_upper_block_first_measured_taller_is_both_blocks() -> None:
+    # Seed 5093: the orange block first stood on a block hidden under it and measured 2H tall; stacked on
+    # the blue block it is seen as one mask from the table to H + its own height.
+    before_scene = _scene([tray("t1", "blue", (0.30, 0.15)), block("w", "white", (0.25, -0.10)),
+                           block("r", "red", (0.20, 0.05), size=(0.04, 0.04, 2 * H))])
+    after = _scene([tray("t1", "blue", (0.30, 0.15)), block("m", "red", (0.252, -0.098), size=(0.04, 0.04, 2 * H))])
+    fixed, notes = resolve_stacks(before_scene, build_kb(before_scene).state, after, build_kb(after).state, STACKED,
+                                  moved={"red_block"})
+    assert len(notes) == 1
+    objs = {o.id: o for o in fixed.objects}
+    assert objs["m"].size_m is not None and objs["m"].size_m[2] == pytest.approx(H, abs=1e-6)
+    assert _atom("on(red_block,white_block)") in set(build_kb(fixed).state.atoms)
+
+
+def test_a_block_out_of_sight_under_the_one_the_robot_put_on_it_is_kept() -> None:
+    # Seed 5093: a narrow block under a wider one shows nothing of its own; the wider one rests at its top.
+    up = block("up", "red", (0.251, -0.10), bottom=H)
+    fixed, notes = _stacks([tray("t1", "blue", (0.30, 0.15)), up])
+    assert len(notes) == 1 and "out of sight" in notes[0]
+    assert sorted(o.tag for o in fixed.objects) == ["blue tray", "red block", "white block"]
+    assert _atom("on(red_block,white_block)") in set(build_kb(fixed).state.atoms)
+    low = block("up", "red", (0.251, -0.10), bottom=0.0)  # on the table: nothing holds it up
+    assert _stacks([tray("t1", "blue", (0.30, 0.15)), low])[1] == []
+    seen = [tray("t1", "blue", (0.30, 0.15)), block("w2", "white", (0.10, 0.20)), up]  # the white block is elsewhere
+    assert _stacks(seen)[1] == []

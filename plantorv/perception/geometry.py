@@ -17,6 +17,8 @@ from plantorv.model.scene import Plane
 from plantorv.perception.plane import plane_basis
 
 TOP_BAND_M = 0.006  # points within this of the top height belong to the top face
+TRAY_RIM_BAND_M = 0.015  # a tray's outline: its points within this of the rim height
+TRAY_RIM_MIN_SHARE = 0.1  # ... when they are at least this share of its points (else all of them)
 TOP_PERCENTILE = 95.0
 TOP_REFINE_M = 0.005
 LOW_PERCENTILE = 2.0
@@ -119,7 +121,14 @@ def measure(points: np.ndarray, plane: Plane, tray: bool = False, extra_ab: np.n
     low = _low(hv, top)
     ab = q[:, :2]
     # Drop the lowest sliver: mixed pixels at the foot of an object smear onto the table.
-    body = ab[hv > low + 0.2 * (top - low)] if tray is False and (top - low) > 0.01 else ab
+    if tray:
+        # A tray's outline is its rim: the upper part of its walls. Lower down its mask may hold a sliver of
+        # a neighbour's foot (a block of its colour standing against it), which would widen the rectangle.
+        body = ab[hv >= top - TRAY_RIM_BAND_M]
+        if body.shape[0] < TRAY_RIM_MIN_SHARE * ab.shape[0]:
+            body = ab
+    else:
+        body = ab[hv > low + 0.2 * (top - low)] if (top - low) > 0.01 else ab
     if body.shape[0] < 5:
         body = ab
     if extra_ab is not None and len(extra_ab):

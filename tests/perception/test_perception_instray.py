@@ -75,3 +75,28 @@ def test_empty_trays_gain_no_object_from_their_rims() -> None:
     sc, n = _score(w, 0.5)
     assert _lost(sc) == []
     assert n == 3
+
+
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_a_block_against_the_outside_of_a_tray_of_its_colour_leaves_the_trays_outline_alone(side: float) -> None:
+    # Varied soak seed 5031: the tray's mask held a sliver of the foot of a blue block standing against it,
+    # its rectangle grew 43 mm towards the block, and the block on the table was "in" the tray.
+    w = World.load(DATA / "instray_trays_sorted.json")
+    for o in list(w.objects):
+        if o.kind == "block" and o.id != "blue_block":
+            w.remove(o.id)
+    tray = w.get("blue_tray")
+    c, s = math.cos(tray.yaw), math.sin(tray.yaw)
+    d = side * (tray.size_m[1] / 2.0 + 0.021)  # 1 mm from the outside of a long wall
+    w.move("blue_block", tray.x - d * s, tray.y + d * c, tray.yaw)
+    assert w.get("blue_block").support == "table"
+    sc, scene = perceive_world(w, 1.0)
+    seen = scene.get(next(m.pred_id for m in sc.matches if m.gt_id == "blue_tray" and m.pred_id))
+    assert seen.footprint_m is not None and seen.position_base_m is not None
+    assert seen.footprint_m[0] == pytest.approx(max(tray.size_m[:2]), abs=0.005)
+    assert seen.footprint_m[1] == pytest.approx(min(tray.size_m[:2]), abs=0.005)  # was 11-12 mm wider
+    assert math.hypot(seen.position_base_m[0] - tray.x, seen.position_base_m[1] - tray.y) < 0.004  # was 6-8 mm off
+    from plantorv.knowledge.facts import build_kb
+
+    state = build_kb(scene).state
+    assert not any(a.predicate == "in" and a.args[1] == "blue_tray" for a in state.atoms), state.atoms

@@ -37,6 +37,7 @@ from plantorv.geometry.placing import (  # noqa: F401  (the tray search is share
     FINGER_THICKNESS_M,
     GRIP_CLEARANCE_M,
     MIN_GRIP_MARGIN_M,
+    SECOND_SUPPORT_M,
     SLOT_GAP_M,
     SPOT_STEP_M,
     Held,
@@ -81,7 +82,7 @@ class _Search:
     """One place search: the held object, its support height, and what is around."""
 
     def __init__(self, belief: Belief, symbol: str, bottom_z: float, grasp_depth_m: float, center: tuple[float, float], extent_m: float,
-                 exclude: tuple[str, ...] = ()) -> None:
+                 exclude: tuple[str, ...] = (), on_block: bool = False) -> None:
         self.me = belief.pose_of(symbol)
         self.offset = belief.grasp_offsets.get(self.me.scene_id, 0.0)
         self.shift = belief.grasp_shifts.get(self.me.scene_id, 0.0)
@@ -91,11 +92,12 @@ class _Search:
         self.tip_z = bottom_z + self.me.height_m - grasp_depth_m
         self.obs = obstacles(belief.poses.values(), {self.me.scene_id, *exclude}, center, extent_m + LOOKAHEAD_M)
         self.hits: list[Obstacle] = []
+        self.flush = SECOND_SUPPORT_M if on_block else -1e-3  # the support itself is excluded then
 
     def held(self) -> Held:
         me = self.me
         return Held(me.length_m, me.width_m, me.kind == "cylinder", self.across, self.offset, self.bottom_z, self.tip_z,
-                    self.shift)
+                    self.shift, self.flush)
 
     def try_spot(self, x: float, y: float, base_yaw: float) -> Spot | None:
         p = place_at(self.held(), x, y, base_yaw, self.obs, self.hits)
@@ -185,7 +187,8 @@ def table_spot(belief: Belief, symbol: str, reach: tuple[float, float], bottom_z
     search.obs.extend(_towers_to_come(belief, symbol))
     rest = [p for p in belief.poses.values() if p.scene_id != me.scene_id]
     clear_now: dict[str, tuple[str, ...] | None] = {}  # neighbour → what hems it with ``me`` lifted (the same for every spot)
-    above = [_Search(belief, u, bottom_z + lift, grasp_depth(belief.pose_of(u)), (0.0, 0.0), reach[1], exclude=(me.scene_id, *under))
+    above = [_Search(belief, u, bottom_z + lift, grasp_depth(belief.pose_of(u)), (0.0, 0.0), reach[1], exclude=(me.scene_id, *under),
+                     on_block=True)
              for u, lift, under in _tower_above(belief, symbol, me.height_m)]
     for _, _, x, y in cands:
         spot = search.try_spot(x, y, tool_yaw)
@@ -260,7 +263,7 @@ def _blockers_of(q: ObjectPose, rest: list[ObjectPose], tip: float) -> tuple[str
 
 def block_spot(belief: Belief, symbol: str, lower_symbol: str, bottom_z: float, grasp_depth_m: float, tool_yaw: float) -> Spot:
     lower: ObjectPose = belief.pose_of(lower_symbol)
-    search = _Search(belief, symbol, bottom_z, grasp_depth_m, lower.xy, 0.0, exclude=(lower.scene_id,))
+    search = _Search(belief, symbol, bottom_z, grasp_depth_m, lower.xy, 0.0, exclude=(lower.scene_id,), on_block=True)
     base_yaw = _squared(tool_yaw, lower.yaw_rad)
     # Centred first; then a few millimetres off centre (the centre stays well on the top face), which
     # frees fingers that just touch a neighbour.

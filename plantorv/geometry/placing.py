@@ -57,8 +57,8 @@ OBJECT_CLEARANCE_M = 0.005
 FINGER_DEPTH_M = 0.015  # how far below an object's top the fingertips close
 TRAY_DROP_M = 0.01  # release this far above a tray floor
 SPOT_STEP_M = 0.004  # candidate spacing
-# A neighbour whose top is this close below the bottom of what is put down would carry it too (resting
-# on two things, it tilts): it is in the way like a taller one. The support itself is not an obstacle.
+# Set down on a block, a neighbour whose top is this close below the bottom of what is put down would
+# carry it too (resting on two things, it tilts): it is in the way like a taller one (Held.flush_m).
 SECOND_SUPPORT_M = 0.005
 SLOT_GAP_M = 0.012  # extra gap between tray cells, so neighbours stay apart in the next photo
 
@@ -105,6 +105,7 @@ class Held:
     bottom_z: float  # where its bottom is released
     tip_z: float  # fingertip height at the release
     shift_m: float = 0.0  # TCP offset from the object's centre along the tool x axis (a grasp slid along the faces)
+    flush_m: float = -1e-3  # neighbours whose top is less than this below its bottom are in the way
 
     def body(self, x: float, y: float, yaw: float) -> Footprint:
         if self.circle:
@@ -203,7 +204,7 @@ def place_at(held: Held, x: float, y: float, base_yaw: float, obs: Sequence[S], 
     down at (x, y) touches nothing; what was in the way is appended to ``hits``."""
     for tool_yaw in (base_yaw, base_yaw + math.pi / 2):
         obj_yaw = tool_yaw - held.offset_rad
-        hit = first_hit([held.body(x, y, obj_yaw)], obs, held.bottom_z - SECOND_SUPPORT_M, OBJECT_CLEARANCE_M)
+        hit = first_hit([held.body(x, y, obj_yaw)], obs, held.bottom_z - held.flush_m, OBJECT_CLEARANCE_M)
         if hit is not None:
             if hits is not None:
                 hits.append(hit)

@@ -151,3 +151,22 @@ def test_blocks_of_neighbouring_colours_and_one_size_stacked_are_two_objects() -
     sc, scene = perceive_world(w, 1.0, seed=3)
     found = {m.gt_id for m in sc.matches if m.pred_id}
     assert len(scene.objects) == 4 and found == {"white", "brown", "orange", "other"}, tags_by_object(sc, scene)
+
+
+def test_a_block_beside_one_of_its_colour_raised_on_another_keeps_its_own_outline() -> None:
+    # Varied soak seed 5036: the pink block on the table behind a pink block raised on a brown one was cut
+    # off with a band of the raised block's side (the cut lay 21 mm above its top), measured 18 cm long,
+    # and sent into a tray it "did not fit".
+    w = World(name="beside")
+    w.add(SimObject(id="brown", name="brown block", kind="block", color="brown", rgb=PALETTE["brown"],
+                    size_m=(0.0403, 0.0335, 0.0479), x=0.2939, y=-0.2152, yaw=2.477))
+    w.add(SimObject(id="raised", name="pink block", kind="block", color="pink", rgb=PALETTE["pink"],
+                    size_m=(0.0577, 0.0542, 0.06), x=0.2923, y=-0.2131, yaw=2.458))
+    w.add(SimObject(id="low", name="pink block", kind="block", color="pink", rgb=PALETTE["pink"],
+                    size_m=(0.0464, 0.0513, 0.0377), x=0.1854, y=-0.261, yaw=1.672))
+    assert w.get("raised").support == "brown"
+    sc, scene = perceive_world(w, 1.0, seed=0)
+    low = scene.get(next(m.pred_id for m in sc.matches if m.gt_id == "low" and m.pred_id))
+    assert low.tag == "pink block" and low.footprint_m is not None and low.position_base_m is not None
+    assert max(low.footprint_m) < 0.06  # was 0.18
+    assert abs(low.position_base_m[0] - 0.1854) < 0.01 and abs(low.position_base_m[1] + 0.261) < 0.01

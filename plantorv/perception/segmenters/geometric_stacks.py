@@ -36,6 +36,7 @@ UP_COS = 0.95  # |normal · plane normal| above which a point faces up (18°)
 MIN_LEVEL_M = 0.025  # a block is at least this tall: the lower level lies this far above the table
 MIN_GAP_M = 0.025  # and the upper this far above the lower
 BIN_M = 0.005
+CUT_ABOVE_M = 0.012  # a two-level mask is cut at most this far above its lower top face
 STEP_PX = 3  # half-width of the central differences for normals (1080p; scaled with the image)
 LEVEL_FRAC = 4e-5  # a level needs this fraction of the image in upward-facing points
 FACE_MIN_LONG_M = 0.04  # the lower top face is at least this long (a block top, not a ledge) ...
@@ -243,7 +244,9 @@ def _face_cut(levels: list[float], ok: np.ndarray, up: np.ndarray, hs: np.ndarra
     if len(levels) < 2 or levels[-1] - levels[-2] < MIN_GAP_M:
         return None
     low, high = levels[-2], levels[-1]
-    cut = low + 0.3 * (high - low)  # above the lower top face's noise, below the upper block's foot
+    # Above the lower top face's noise, below the upper block's foot — which is at the lower top on a
+    # stack, but may be higher on a block of the same colour standing on something else beside it.
+    cut = low + min(0.3 * (high - low), CUT_ABOVE_M)
     lower_face = ok & up & (np.abs(hs - low) < 2 * BIN_M)
     upper = ok & (hs > cut)
     if not _face_shows(ab[lower_face], int(upper.sum())):

@@ -85,3 +85,26 @@ def test_sim_demo_recall_and_tags(demo: str) -> None:
     assert len(trays) == sum(1 for g in truth.objects if g.kind == "tray")
     assert np.median(s.errors("grasp_px_err")) < 3.0
     assert np.median(s.errors("grasp_depth_err_mm")) < 5.0
+
+
+def _faces_case(thin_colour: tuple[float, float, float], thin_x0: int) -> np.ndarray:
+    """A 40 x 40 mm block top (label 1) and a 10 mm wide strip (label 2) beside it, 1 px = 1 mm."""
+    from plantorv.perception.segmenters.geometric_surface import absorb_faces
+
+    labels = np.zeros((60, 80), np.int32)
+    labels[10:50, 10:50] = 1
+    labels[10:50, thin_x0:thin_x0 + 10] = 2
+    yy, xx = np.mgrid[0:60, 0:80].astype(np.float32)
+    ab = np.stack([xx / 1000.0, yy / 1000.0], axis=-1)
+    h = np.where(labels == 1, 0.04, 0.03).astype(np.float32)
+    feat = np.zeros((60, 80, 3), np.float32)
+    feat[labels == 1] = (0.3, 0.3, 0.05)
+    feat[labels == 2] = thin_colour
+    return absorb_faces(labels, h, ab, feat, {}, same_color=0.09)
+
+
+def test_a_thin_face_of_an_objects_colour_against_it_joins_it() -> None:
+    # ucn_000003 of the real frames: a fragment cut from its object was an object of its own.
+    assert set(np.unique(_faces_case((0.3, 0.3, 0.05), 50))) == {0, 1}
+    assert set(np.unique(_faces_case((0.6, 0.2, 0.05), 50))) == {0, 1, 2}  # another colour: an object
+    assert set(np.unique(_faces_case((0.3, 0.3, 0.05), 62))) == {0, 1, 2}  # not touching it

@@ -1,4 +1,4 @@
-"""Surface segments of the ``geometric`` segmenter, and the specks too small to be objects.
+"""Surface segments of the ``geometric`` segmenter, the specks too small to be objects, and thin faces cut from theirs.
 
 The surface segments are the candidates cut by depth jumps and surface edges (flying pixels, concave
 creases) alone, not by colour: print and texture cut a real object into many colour pieces, but its
@@ -11,6 +11,7 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
+from plantorv.perception.segmenters.geometric_chroma import chroma_distance
 from plantorv.perception.segmenters.geometric_pieces import assign_nearest, big_components
 
 
@@ -64,3 +65,56 @@ def absorb_specks(labels: np.ndarray, depth: np.ndarray, fx: float, min_area_m2:
         else:
             lut[k] = 0
     return lut[labels]
+
+
+def absorb_faces(labels: np.ndarray, h: np.ndarray, ab: np.ndarray, feat: np.ndarray, kinds: dict[int, str],
+                 same_color: float, thin_m: float = 0.015, reach_m: float = 0.012) -> np.ndarray:
+    """A thin label (its points' rectangle under ``thin_m`` across) touching a label of its colour, its
+    points within ``reach_m`` of that one's rectangle and no higher than its top, is a face of it: a dark
+    block's side, cut from its top where the sensor lost the edge between them, would otherwise be a
+    'block' 1 cm thick standing against it."""
+    n = int(labels.max()) + 1
+    if n <= 2:
+        return labels
+    slices = ndimage.find_objects(labels)
+    rect: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, float]] = {}
+    colour: dict[int, np.ndarray] = {}
+    for k, sl in enumerate(slices, start=1):
+        if sl is None or kinds.get(k) == "tray":
+            continue
+        m = (labels[sl] == k) & np.isfinite(h[sl]) & np.isfinite(ab[sl]).all(axis=-1)
+        if int(m.sum()) < 5:
+            continue
+        pts = ab[sl][m].astype(np.float32)
+        (cx, cy), (w, d), ang = cv2.minAreaRect(pts * 1000.0)
+        t = np.radians(ang)
+        axes = np.array([[np.cos(t), np.sin(t)], [-np.sin(t), np.cos(t)]], np.float32)
+        uv = (pts - np.array([cx, cy], np.float32) / 1000.0) @ axes.T
+        rect[k] = (np.array([cx, cy], np.float32) / 1000.0, axes, np.percentile(np.abs(uv), 99, axis=0),
+                   float(np.percentile(h[sl][m], 95)))
+        colour[k] = np.median(feat[sl][labels[sl] == k], axis=0)
+    lut = np.arange(n, dtype=np.int32)
+    disk = np.ones((3, 3), np.uint8)
+    for k, (c, axes, half, top) in rect.items():
+        if 2.0 * float(half.min()) >= thin_m:
+            continue
+        sl = slices[k - 1]
+        assert sl is not None
+        y0, y1 = max(0, sl[0].start - 2), sl[0].stop + 2
+        x0, x1 = max(0, sl[1].start - 2), sl[1].stop + 2
+        win = labels[y0:y1, x0:x1]
+        ring = (cv2.dilate((win == k).astype(np.uint8), disk) > 0) & (win != k) & (win > 0)
+        m = (labels[sl] == k) & np.isfinite(ab[sl]).all(axis=-1)
+        pts = ab[sl][m]
+        for j in np.unique(win[ring]):
+            j = int(j)
+            if j not in rect or float(chroma_distance(colour[k], colour[j])) >= same_color:
+                continue
+            cj, axj, halfj, topj = rect[j]
+            if 2.0 * float(halfj.min()) < thin_m or top > topj + 0.005:
+                continue
+            uv = np.abs((pts - cj) @ axj.T)
+            if float(np.mean((uv <= halfj + reach_m).all(axis=1))) > 0.9:
+                lut[k] = j
+                break
+    return lut[labels] if (lut != np.arange(n)).any() else labels

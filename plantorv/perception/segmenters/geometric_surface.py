@@ -95,7 +95,7 @@ def absorb_faces(labels: np.ndarray, h: np.ndarray, ab: np.ndarray, feat: np.nda
         colour[k] = np.median(feat[sl][labels[sl] == k], axis=0)
     lut = np.arange(n, dtype=np.int32)
     disk = np.ones((3, 3), np.uint8)
-    for k, (c, axes, half, top) in rect.items():
+    for k, (_, _, half, top) in rect.items():
         if 2.0 * float(half.min()) >= thin_m:
             continue
         sl = slices[k - 1]

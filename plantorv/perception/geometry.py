@@ -81,7 +81,7 @@ def footprint_rect(ab: np.ndarray) -> tuple[tuple[float, float], tuple[float, fl
     return (float(mid[0]) / 1000.0, float(mid[1]) / 1000.0), (float(w) / 1000.0, float(h) / 1000.0), float(ang), fill
 
 
-def _low(hv: np.ndarray, top: float) -> float:
+def lowest_visible(hv: np.ndarray, top: float) -> float:
     """The lowest visible height of the object's body (robust): the low percentile of the heights above
     the first gap of ``LOW_GAP_M`` with (almost) no points, walking down from the top. Without a gap it is
     the low percentile of them all, so an object seen down to its foot keeps its foot."""
@@ -118,7 +118,7 @@ def measure(points: np.ndarray, plane: Plane, tray: bool = False, extra_ab: np.n
     # percentile alone has (+2 sigma at the 95th).
     rough = float(np.percentile(hv, TOP_PERCENTILE))
     top = float(np.median(hv[hv >= rough - TOP_REFINE_M]))
-    low = _low(hv, top)
+    low = lowest_visible(hv, top)
     ab = q[:, :2]
     # Drop the lowest sliver: mixed pixels at the foot of an object smear onto the table.
     if tray:

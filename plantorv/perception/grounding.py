@@ -200,7 +200,9 @@ def _extend_supports(ctx: FrameContext, items: list[tuple[Grounded, Segment]], p
             hidden = _rests_on(om, gm, reach)
             if on_top or hidden:
                 corners.append(rect_polygon(om))
-            if hidden and not on_top:
+            if hidden and (not on_top or om.low_m > gm.top_m + STACK_GAP_M):
+                # (On it by the support rule, yet its foot is seen well above our top: a wider block whose
+                # overhang hides our upper part, as over a low band of a small block.)
                 contact.append(om.low_m)
         if corners:
             pts = ctx.points_camera[seg.mask]

@@ -170,3 +170,41 @@ def test_a_block_beside_one_of_its_colour_raised_on_another_keeps_its_own_outlin
     assert low.tag == "pink block" and low.footprint_m is not None and low.position_base_m is not None
     assert max(low.footprint_m) < 0.06  # was 0.18
     assert abs(low.position_base_m[0] - 0.1854) < 0.01 and abs(low.position_base_m[1] + 0.261) < 0.01
+
+
+def _hidden_support_world(case: str) -> World:
+    w = World(name=f"hidden-{case}")
+    rows = {
+        # Varied soak seed 5067: a 3 cm blue block under a 5 cm yellow one shows a 1.5 cm band at its foot.
+        "5067": [("low", "blue", (0.0331, 0.0304, 0.0327), 0.251, -0.1474, 1.21),
+                 ("up", "yellow", (0.0513, 0.0546, 0.0478), 0.2509, -0.1444, 1.011)],
+        # Seed 5034: the band's shaded part joins the yellow block above it; a red block tops the tower.
+        "5034": [("low", "pink", (0.0362, 0.0306, 0.033), 0.1284, 0.2131, -0.739),
+                 ("up", "yellow", (0.0547, 0.0452, 0.06), 0.1287, 0.2125, -0.543),
+                 ("top", "red", (0.0399, 0.0385, 0.0353), 0.1307, 0.2146, -0.353)],
+    }[case]
+    for oid, color, size, x, y, yaw in rows:
+        w.add(SimObject(id=oid, name=f"{color} block", kind="block", color=color, rgb=PALETTE[color], size_m=size,
+                        x=x, y=y, yaw=yaw))
+    w.add(_block("other", "green", 0.04, 0.04), 0.30, -0.02, 0.2)
+    return w
+
+
+@pytest.mark.parametrize("case", ["5067", "5034"])
+def test_a_small_block_out_of_sight_under_a_wider_one_is_found_by_the_band_at_its_foot(case: str) -> None:
+    w = _hidden_support_world(case)
+    assert w.get("up").support == "low"
+    sc, scene = perceive_world(w, 1.0, seed=int(case) + 1)
+    tags = tags_by_object(sc, scene)
+    low = w.get("low")
+    assert tags["low"] == low.name, tags
+    assert len(scene.objects) == len(w.placed)  # nothing else added
+    seen = scene.get(next(m.pred_id for m in sc.matches if m.gt_id == "low" and m.pred_id))
+    assert seen.position_base_m is not None and seen.size_m is not None
+    assert seen.size_m[2] == pytest.approx(low.height, abs=0.008)  # up to the foot of what it carries
+    from plantorv.knowledge.facts import build_kb
+
+    up_sym = next(o.symbol for o in build_kb(scene).state.objects
+                  if o.scene_id == next(m.pred_id for m in sc.matches if m.gt_id == "up"))
+    low_sym = next(o.symbol for o in build_kb(scene).state.objects if o.scene_id == seen.id)
+    assert any(a.predicate == "on" and a.args == (up_sym, low_sym) for a in build_kb(scene).state.atoms)

@@ -47,6 +47,7 @@ from plantorv.perception.segmenters.geometric_pieces import color_edges as color
 from plantorv.perception.segmenters.geometric_pieces import colour_pieces, depth_field_of_view
 from plantorv.perception.segmenters.geometric_reconcile import piece_stats, reconcile
 from plantorv.perception.segmenters.geometric_stacks import split_stacks
+from plantorv.perception.segmenters.geometric_supports import hidden_supports
 from plantorv.perception.segmenters.geometric_surface import absorb_faces, absorb_specks, surface_segments
 from plantorv.perception.segmenters.geometric_texture import segment_texture, texture_share
 from plantorv.perception.segmenters.geometric_trays import absorb_rim_pieces, enclosed_regions
@@ -109,6 +110,8 @@ class GeometricSegmenter(Backend):
         labels = split_stacks(labels, h, ctx.points_camera, plane, kinds, fragment, chroma)
         labels = absorb_specks(labels, depth, ctx.frame.rig.color.fx, cfg.min_object_area_m2, cfg.alone_area_m2)
         labels = absorb_faces(labels, h, ab, chroma, kinds, cfg.same_color_chroma)
+        labels = hidden_supports(labels, h, depth, chroma, ref, sigma, kinds, ctx.frame.rig.color.fx, cfg.table_chroma,
+                                 cfg.same_color_chroma)
 
         on_table = valid & over & (np.abs(h) < np.maximum(3.0 * sigma, 0.003))
         ids = [int(k) for k in np.unique(labels) if k > 0 and int((labels == k).sum()) >= min_area]

@@ -31,7 +31,7 @@ from plantorv.geometry.footprint import TRAY_WALL_M, Footprint
 
 __all__ = [
     "ELONGATED_RATIO", "FINGER_CLEARANCE_M", "FINGER_DEPTH_M", "FINGER_PAD_HEIGHT_M", "FINGER_PAD_WIDTH_M", "FINGER_THICKNESS_M",
-    "GRIPPER_MAX_WIDTH_M", "GRIP_CLEARANCE_M", "MIN_GRIP_MARGIN_M", "OBJECT_CLEARANCE_M", "SLOT_GAP_M",
+    "GRIPPER_MAX_WIDTH_M", "GRIP_CLEARANCE_M", "ROOMY_CLEARANCE_M", "MIN_GRIP_MARGIN_M", "OBJECT_CLEARANCE_M", "SLOT_GAP_M",
     "SECOND_SUPPORT_M", "SPOT_STEP_M", "TRAY_DROP_M", "TRAY_WALL_M", "Held", "Placed", "Solid", "Tray", "finger_footprints",
     "first_hit", "openings", "place_at", "slot_centres", "tray_candidates", "tray_search", "tray_walls",
 ]
@@ -42,6 +42,7 @@ FINGER_PAD_WIDTH_M = 0.022  # pad extent along the tool x axis (across the closi
 FINGER_THICKNESS_M = 0.010  # finger extent along the closing direction, outside the pad face
 FINGER_PAD_HEIGHT_M = 0.02  # how far the pad face reaches up from the fingertip
 GRIP_CLEARANCE_M = 0.02  # opening beyond the object's width before closing (and when releasing)
+ROOMY_CLEARANCE_M = 0.036  # ... or this much, where the neighbours leave room
 MIN_GRIP_MARGIN_M = 0.005  # the stroke must exceed the object by this much
 # Knowledge's graspable(O) keeps a wider margin for perception and approach error: the narrow side may be
 # at most the stroke minus this (relations.lp's gripper_open_mm - grip_margin_mm; a test holds them equal).
@@ -135,12 +136,17 @@ def along_tool_x(x: float, y: float, tool_yaw: float, d: float) -> tuple[float, 
 
 
 def openings(across_m: float) -> list[float]:
-    """Openings to try, widest first; none when the object does not fit the stroke."""
+    """Openings to try, widest first; none when the object does not fit the stroke. Where there is room
+    the fingers open :data:`ROOMY_CLEARANCE_M` beyond the object: a size measured short by a few
+    millimetres (a block over a hidden one, its sides in shadow) must not put a finger on its top."""
     if across_m > GRIPPER_MAX_WIDTH_M - MIN_GRIP_MARGIN_M:
         return []
-    wide = min(across_m + GRIP_CLEARANCE_M, GRIPPER_MAX_WIDTH_M)
-    narrow = min(across_m + GRIP_CLEARANCE_M / 2.0, GRIPPER_MAX_WIDTH_M)
-    return [wide] if narrow >= wide - 1e-6 else [wide, narrow]
+    out: list[float] = []
+    for extra in (ROOMY_CLEARANCE_M, GRIP_CLEARANCE_M, GRIP_CLEARANCE_M / 2.0):
+        o = min(across_m + extra, GRIPPER_MAX_WIDTH_M)
+        if not out or o < out[-1] - 1e-6:
+            out.append(o)
+    return out
 
 
 def finger_footprints(x: float, y: float, yaw: float, inner_half_m: float, open_half_m: float) -> tuple[Footprint, Footprint]:

@@ -52,7 +52,8 @@ def test_exact_ur_rtde_sequence_for_pick_and_place() -> None:
     sets = [line for line in robot.gripper_log if line.startswith("SET")]
     assert sets[:2] == ["SET ACT 0", "SET ACT 1"]
     gto = [line for line in sets if line.endswith("GTO 1")]
-    assert [line.split()[2] for line in gto] == ["76", "255", "75"]  # open to 60 mm (40 mm block + 20), close, open to the measured width + 20
+    # open to 76 mm (40 mm block + 36: nothing near), close, open to the measured width + 36
+    assert [line.split()[2] for line in gto] == ["28", "255", "27"]
     after_close = robot.gripper_log[robot.gripper_log.index(gto[1]):]
     assert "GET OBJ" in after_close  # the grasp is judged by object detection, not by the command
     assert report.commands.count("stop") == 0

@@ -87,12 +87,17 @@ class Obstacle:
         return f"the wall of tray {who}" if self.part == "wall" else who
 
 
+ROUND_RATIO = 1.3  # a cylinder's outline is a disc while its measured sides are within this ratio
+
+
 def pose_footprint(p: ObjectPose, x: float | None = None, y: float | None = None, yaw: float | None = None) -> Footprint:
     """The object's outline, optionally moved to (x, y, yaw)."""
     cx, cy = (p.xy[0] if x is None else x), (p.xy[1] if y is None else y)
-    if p.kind == "cylinder":
+    if p.kind == "cylinder" and p.length_m <= ROUND_RATIO * p.width_m:
         r = max(p.length_m, p.width_m) / 2.0
         return Footprint(cx, cy, r, r, 0.0, True)
+    # (A 'cylinder' measured far from round is two things seen as one, or one seen in part: its measured
+    # rectangle is what is there, a disc of its long side would wall off everything around it.)
     return Footprint(cx, cy, p.length_m / 2.0, p.width_m / 2.0, p.yaw_rad if yaw is None else yaw, False)
 
 

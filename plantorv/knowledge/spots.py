@@ -26,6 +26,7 @@ import numpy as np
 
 from plantorv.geometry import placing
 from plantorv.geometry.footprint import Footprint
+from plantorv.geometry.grasping import ROUND_RATIO
 from plantorv.geometry.placing import TRAY_WALL_M
 from plantorv.model.scene import SceneObject
 
@@ -136,8 +137,9 @@ def object_solid(o: SceneObject, kind: str) -> placing.Box | None:
 def object_outline(center_xy: tuple[float, float], size_xy: tuple[float, float], footprint: tuple[float, float] | None,
                    yaw_rad: float | None, cylinder: bool) -> Footprint:
     """An object's outline in the table plane: its turned footprint when known, else its box (which contains it)."""
-    if cylinder:
-        r = max(footprint if footprint is not None else size_xy) / 2.0
+    sides = footprint if footprint is not None else size_xy
+    if cylinder and max(sides) <= ROUND_RATIO * min(sides):  # far from round: its rectangle (grasping.pose_footprint)
+        r = max(sides) / 2.0
         return Footprint(center_xy[0], center_xy[1], r, r, 0.0, True)
     if footprint is not None and yaw_rad is not None:
         return Footprint(center_xy[0], center_xy[1], max(footprint) / 2.0, min(footprint) / 2.0, yaw_rad, False)

@@ -435,3 +435,20 @@ def test_a_block_put_aside_keeps_clear_of_a_tower_still_to_come() -> None:
     report = execute_plan(plan, scene_from_world(w), SimRobot(w), speed=0.25)
     assert report.success, report.summary()
     assert w.get("x").support == "b"
+
+
+def test_a_cylinder_measured_far_from_round_is_its_rectangle_not_a_disc_of_its_long_side() -> None:
+    # Varied soak seed 5167: a cup seen merged with what stood behind it measured 218 x 79 mm; as a disc
+    # 218 mm across it walled off a block 7 cm away, which was refused as hemmed in.
+    from plantorv.geometry.grasping import ObjectPose, find_grasp, pose_footprint
+    from plantorv.knowledge.spots import object_outline
+
+    long_cup = ObjectPose("cup", "cylinder", (0.20, -0.10, 0.086), 0.0, 0.079, 0.218, 0.086)
+    block = ObjectPose("b", "block", (0.20, -0.02, 0.04), 0.0, 0.04, 0.04, 0.04)
+    assert not pose_footprint(long_cup).circle and pose_footprint(long_cup).hy == pytest.approx(0.0395)
+    grasp, _ = find_grasp(block, [long_cup, block], 0.025)
+    assert grasp is not None
+    round_cup = ObjectPose("cup", "cylinder", (0.20, -0.10, 0.086), 0.0, 0.078, 0.080, 0.086)
+    assert pose_footprint(round_cup).circle
+    assert not object_outline((0.2, -0.1), (0.22, 0.08), (0.218, 0.079), 0.0, True).circle
+    assert object_outline((0.2, -0.1), (0.08, 0.08), (0.080, 0.078), 0.0, True).circle

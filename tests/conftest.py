@@ -66,3 +66,13 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         mark = item.get_closest_marker("slow")
         if mark is not None and not os.environ.get(mark.kwargs.get("also_with", "")):
             item.add_marker(skip)
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _table_cache(tmp_path_factory: pytest.TempPathFactory) -> None:
+    """Per-rig tables go to a folder of the test session, not the user's ~/.cache (still exercised)."""
+    import os
+
+    from plantorv.perception.tablecache import ENV
+
+    os.environ.setdefault(ENV, str(tmp_path_factory.mktemp("tables")))

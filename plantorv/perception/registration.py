@@ -29,6 +29,7 @@ from plantorv.errors import InputError
 from plantorv.model.camera import CameraIntrinsics
 from plantorv.model.frame import RGBDFrame
 from plantorv.model.rig import RGBDRig
+from plantorv.perception.tablecache import cached_arrays
 
 # Footprints slightly larger than the nominal pixel spacing close the cracks left by rounding.
 FOOTPRINT_MARGIN = 1.1
@@ -48,10 +49,11 @@ class RayGrid:
 
 @lru_cache(maxsize=8)
 def ray_grid(camera: CameraIntrinsics) -> RayGrid:
-    """Cached per camera: the undistortion of a full grid is the expensive part of registration."""
-    xy = camera.pixel_to_normalized(camera.pixel_grid()).reshape(camera.height, camera.width, 2)
-    x = xy[..., 0]
-    y = xy[..., 1]
+    """Cached per camera, in memory and on disk (:mod:`plantorv.perception.tablecache`): the undistortion
+    of a full grid is the expensive part of registration."""
+    rays = cached_arrays("raygrid", camera.model_dump_json(), ("x", "y"), (camera.height, camera.width),
+                         lambda: _undistorted_rays(camera))
+    x, y = rays["x"], rays["y"]
     # Pixels outside the lens model's valid field come back NaN and stay invalid.
     dx = np.abs(np.gradient(x, axis=1)) if camera.width > 1 else np.full_like(x, 1.0 / camera.fx)
     dy = np.abs(np.gradient(y, axis=0)) if camera.height > 1 else np.full_like(y, 1.0 / camera.fy)
@@ -59,6 +61,11 @@ def ray_grid(camera: CameraIntrinsics) -> RayGrid:
     for a in (grid.x, grid.y, grid.dx, grid.dy):
         a.setflags(write=False)
     return grid
+
+
+def _undistorted_rays(camera: CameraIntrinsics) -> dict[str, np.ndarray]:
+    xy = camera.pixel_to_normalized(camera.pixel_grid()).reshape(camera.height, camera.width, 2)
+    return {"x": np.ascontiguousarray(xy[..., 0], dtype=np.float32), "y": np.ascontiguousarray(xy[..., 1], dtype=np.float32)}
 
 
 def deproject_image(depth_m: np.ndarray, camera: CameraIntrinsics) -> np.ndarray:

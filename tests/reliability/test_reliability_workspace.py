@@ -19,7 +19,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from plantorv.errors import PlantorvError
@@ -114,6 +114,10 @@ def test_no_target_outside_the_limits_reaches_a_backend() -> None:
             @settings(max_examples=N_TARGETS, deadline=None, database=None,
                       suppress_health_check=list(HealthCheck))
             @given(pos=positions, rv=rotvecs, speed=speeds, base=bases, use_mock=st.booleans())
+            # A target well inside the limits on each backend, so that "sent" never rests on the draw alone
+            # (about 1 in 20 random targets is safe; a draw with none made the test fail now and then).
+            @example(pos=(0.30, 0.0, 0.20), rv=(math.pi, 0.0, 0.0), speed=0.1, base=None, use_mock=True)
+            @example(pos=(0.30, 0.0, 0.20), rv=(math.pi, 0.0, 0.0), speed=0.1, base=None, use_mock=False)
             def check(pos: tuple[float, float, float], rv: tuple[float, float, float], speed: float,
                       base: tuple[float, float, float, float] | None, use_mock: bool) -> None:
                 robot: Robot = mock if use_mock else sim

@@ -75,6 +75,8 @@ class Plan(Frozen):
     orderings: tuple[Ordering, ...] = ()
     state: SymbolicState = SymbolicState()  # the initial state the plan was made for
     symbols: dict[str, str] = Field(default_factory=dict)  # symbol → scene id
+    # symbol → its name in domain.pddl / problem.pddl / plan.pddl, where it differs (a PDDL keyword, a domain name)
+    pddl_names: dict[str, str] = Field(default_factory=dict)
     scene_file: str | None = None
     solve_time_s: float | None = None
 

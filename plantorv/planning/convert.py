@@ -190,13 +190,15 @@ def steps_for(name: str, params: tuple[str, ...]) -> tuple[MotionStep, ...]:
 
 
 def plan_actions(problem: Any, up_plan: Any) -> list[PlanAction]:
+    """The plan's actions over the state's symbols (PDDL names read back: :mod:`plantorv.planning.names`)."""
     out = []
     arm_type = next((t for t in problem.user_types if t.name == "arm"), None)
+    back = {v: k for k, v in getattr(problem, "plantorv_names", {}).items()}
     ordered = sorted(up_plan.timed_actions, key=lambda x: (x[0], x[1].action.name))
     for i, (start, ai, d) in enumerate(ordered):
-        params = tuple(str(x) for x in ai.actual_parameters)
+        params = tuple(back.get(str(x), str(x)) for x in ai.actual_parameters)
         arm = next(
-            (str(x) for x in ai.actual_parameters if x.is_object_exp() and x.object().type == arm_type), None
+            (back.get(str(x), str(x)) for x in ai.actual_parameters if x.is_object_exp() and x.object().type == arm_type), None
         )
         g = ground(ai.action, params)
         out.append(

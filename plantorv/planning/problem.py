@@ -14,6 +14,7 @@ from plantorv.errors import PlanningError
 from plantorv.model.symbolic import Atom
 from plantorv.planning import durations as dur
 from plantorv.planning.domains import parsed_domain
+from plantorv.planning.names import domain_names, escaped_names
 from plantorv.planning.task import Task
 
 # Which initial/goal predicates each domain can state; anything else for a kept object is an error.
@@ -51,12 +52,15 @@ def build_problem(task: Task, domain: str) -> Any:
     types = {t.name: t for t in p.user_types}
     fluents = {f.name: f for f in p.fluents}
     objs: dict[str, Any] = {}
+    every = [a.symbol for a in task.arms] + list(task.items) + list(task.trays) + list(task.regions)
+    names = escaped_names(every, domain_names(p))
+    p.plantorv_names = names  # read back by convert.plan_actions and kept in the Plan (pddl_names)
 
     def add(symbols: list[str], type_name: str) -> None:
         for s in symbols:
             if s in objs:
                 raise PlanningError(f"symbol {s!r} names two things in the state; symbols must be unique")
-            objs[s] = Object(s, types[type_name])
+            objs[s] = Object(names.get(s, s), types[type_name])
             p.add_object(objs[s])
 
     add([a.symbol for a in task.arms], "arm")

@@ -20,7 +20,8 @@ def pddl_plan_text(plan: Plan) -> str:
     """``start: (action args) [duration]`` lines, as VAL and most temporal planners print them."""
     lines = [f"; plantorv plan: domain {plan.domain}, engine {plan.engine}, makespan {plan.makespan:.3f}"]
     for a in plan.actions:
-        lines.append(f"{a.start:.4f}: ({' '.join((a.name, *a.parameters))}) [{a.duration:.4f}]")
+        params = (plan.pddl_names.get(x, x) for x in a.parameters)  # the names problem.pddl gives them
+        lines.append(f"{a.start:.4f}: ({' '.join((a.name, *params))}) [{a.duration:.4f}]")
     return "\n".join(lines) + "\n"
 
 

@@ -222,6 +222,7 @@ def _to_plan(
         orderings=tuple(orderings),
         state=task.state,
         symbols=symbols,
+        pddl_names=dict(getattr(problem, "plantorv_names", {})),
         scene_file=scene_file,
         solve_time_s=round(seconds, 4),
     )

@@ -30,6 +30,8 @@ log = get_logger("knowledge")
 # How far (table plane) an object may stand from where it was left and still be it: perception and
 # placement error of a block, well under the gap between two blocks side by side.
 NEAR_M = 0.03
+# Heights the record and the photo must agree on: the contact tolerance of relations.lp (15 mm).
+CONTACT_TOL_M = 0.015
 
 ClassKey = tuple[str, str, str]
 
@@ -70,18 +72,19 @@ def _same_kind(seen: ObjectSymbol, known: ObjectSymbol) -> bool:
     return same_type(seen.type, known.type) or (seen.tag or "").strip().lower().startswith("unknown")
 
 
-def bottom_z(o: ObjectSymbol) -> float | None:
-    """Height of the bottom of ``o``'s box in the base frame (None: no box there)."""
+def base_box(o: ObjectSymbol) -> tuple[float, float, float, float] | None:
+    """(x, y, bottom, top) of ``o``'s box in the base frame (None: no box there)."""
     if o.position_m is None or o.size_m is None or o.frame != "base":
         return None
-    return float(o.position_m[2] - o.size_m[2] / 2.0)
+    x, y, z = o.position_m
+    return float(x), float(y), float(z - o.size_m[2] / 2.0), float(z + o.size_m[2] / 2.0)
 
 
 def _same_floor(seen: ObjectSymbol, known: ObjectSymbol) -> bool:
-    """Does ``seen`` stand on what ``known`` stood on (bottoms within the contact tolerance of
-    relations.lp, 15 mm)? True when either has no box to tell."""
-    a, b = bottom_z(seen), bottom_z(known)
-    return a is None or b is None or abs(a - b) <= 0.015
+    """Does ``seen`` stand on what ``known`` stood on (bottoms within :data:`CONTACT_TOL_M`)? True when
+    either has no box to tell."""
+    a, b = base_box(seen), base_box(known)
+    return a is None or b is None or abs(a[2] - b[2]) <= CONTACT_TOL_M
 
 
 def expected_places(before: SymbolicState, final_atoms: Iterable[Atom], moved: set[str]

@@ -27,27 +27,26 @@ from collections.abc import Iterable, Mapping
 
 import numpy as np
 
-from plantorv.knowledge.track import NEAR_M, class_of, next_object_id, retagged, same_type
+from plantorv.knowledge.track import (
+    CONTACT_TOL_M,
+    NEAR_M,
+    base_box,
+    class_of,
+    next_object_id,
+    retagged,
+    same_type,
+)
 from plantorv.logs import get_logger
 from plantorv.model.scene import Scene, SceneObject
 from plantorv.model.symbolic import Atom, ObjectSymbol, SymbolicState
 
 log = get_logger("knowledge")
 
-# Heights the record and the photo must agree on: the contact tolerance of relations.lp (15 mm).
-Z_TOL_M = 0.015
-
-
-def _box(o: ObjectSymbol) -> tuple[float, float, float, float] | None:
-    """(x, y, bottom, top) in the base frame."""
-    if o.position_m is None or o.size_m is None or o.frame != "base":
-        return None
-    x, y, z = o.position_m
-    return float(x), float(y), float(z - o.size_m[2] / 2.0), float(z + o.size_m[2] / 2.0)
+Z_TOL_M = CONTACT_TOL_M  # heights the record and the photo must agree on
 
 
 def _at(o: ObjectSymbol, xy: tuple[float, float]) -> bool:
-    b = _box(o)
+    b = base_box(o)
     return b is not None and math.hypot(b[0] - xy[0], b[1] - xy[1]) <= NEAR_M
 
 
@@ -69,8 +68,8 @@ def resolve_stacks(before_scene: Scene, before: SymbolicState, after: Scene, aft
             continue  # only the stacks the robot built
         x, p = objs_b[a.args[0]], objs_b[a.args[1]]
         where = placed.get(p.symbol) if p.symbol in moved else None  # P moved first: where execution left it
-        pb = where[:4] if where is not None else (None if p.symbol in moved else _box(p))
-        xb = _box(x)
+        pb = where[:4] if where is not None else (None if p.symbol in moved else base_box(p))
+        xb = base_box(x)
         if pb is None or xb is None:
             continue
         here = [o for o in seen if o.scene_id not in used and _at(o, pb[:2])]
@@ -83,9 +82,10 @@ def resolve_stacks(before_scene: Scene, before: SymbolicState, after: Scene, aft
             notes.append(f"{lower.scene_id} ({lower.tag!r}) under {upper.scene_id} ({upper.tag!r}) where {x.symbol} was "
                          f"put on {p.symbol}: taken as {p.symbol} under {x.symbol}")
             continue
-        merged = _merged(here, x, p, pb, h_x)
-        if merged is not None:
-            top = min(pb[3] + h_x, _box(merged)[3])  # type: ignore[index]
+        found = _merged(here, x, p, pb, h_x)
+        if found is not None:
+            merged, mb = found
+            top = min(pb[3] + h_x, mb[3])
             objects = retagged(_split(objects, before_scene, merged, p, top, top - pb[3], where, after), {merged.scene_id: x})
             used.add(merged.scene_id)
             notes.append(f"{merged.scene_id} ({merged.tag or merged.type}) reaches from {p.symbol}'s bottom to its "
@@ -106,10 +106,10 @@ def resolve_stacks(before_scene: Scene, before: SymbolicState, after: Scene, aft
 
 
 def _merged(here: list[ObjectSymbol], x: ObjectSymbol, p: ObjectSymbol, pb: tuple[float, float, float, float],
-            h_x: float) -> ObjectSymbol | None:
-    """One object of ``x``'s or ``p``'s class reaching from ``p``'s bottom to its top plus ``x``'s height,
-    with nothing seen on its own where ``x`` should start."""
-    boxes = [(o, b) for o in here if (b := _box(o)) is not None]
+            h_x: float) -> tuple[ObjectSymbol, tuple[float, float, float, float]] | None:
+    """One object of ``x``'s or ``p``'s class (and its box) reaching from ``p``'s bottom to its top plus
+    ``x``'s height, with nothing seen on its own where ``x`` should start."""
+    boxes = [(o, b) for o in here if (b := base_box(o)) is not None]
     if any(abs(b[2] - pb[3]) <= Z_TOL_M for _, b in boxes):
         return None  # something stands on P's top face: the stack is seen apart
     for o, b in boxes:
@@ -117,14 +117,14 @@ def _merged(here: list[ObjectSymbol], x: ObjectSymbol, p: ObjectSymbol, pb: tupl
         # height as first measured may include what stood hidden under it then.
         if class_of(o) in (class_of(x), class_of(p)) and abs(b[2] - pb[2]) <= Z_TOL_M \
                 and pb[3] + Z_TOL_M < b[3] <= pb[3] + h_x + Z_TOL_M:
-            return o
+            return o, b
     return None
 
 
 def _held_up(here: list[ObjectSymbol], x: ObjectSymbol, pb: tuple[float, float, float, float]) -> ObjectSymbol | None:
     """An object of ``x``'s class whose bottom is at the top of ``p``'s box (``pb``): something holds it up there."""
     for o in here:
-        b = _box(o)
+        b = base_box(o)
         if b is not None and class_of(o) == class_of(x) and abs(b[2] - pb[3]) <= Z_TOL_M:
             return o
     return None
@@ -134,11 +134,11 @@ def _swapped(here: list[ObjectSymbol], x: ObjectSymbol, p: ObjectSymbol, pb: tup
              h_x: float) -> tuple[ObjectSymbol, ObjectSymbol] | None:
     """A lower object with ``p``'s box and one of ``x``'s height on it, not both of the record's classes."""
     for lo in here:
-        lb = _box(lo)
+        lb = base_box(lo)
         if lb is None or not same_type(lo.type, p.type) or abs(lb[2] - pb[2]) > Z_TOL_M or abs(lb[3] - pb[3]) > Z_TOL_M:
             continue
         for up in here:
-            ub = _box(up)
+            ub = base_box(up)
             if up is lo or ub is None or not same_type(up.type, x.type):
                 continue
             if abs(ub[2] - lb[3]) <= Z_TOL_M and abs((ub[3] - ub[2]) - h_x) <= Z_TOL_M \

@@ -15,6 +15,7 @@ from plantorv.errors import PlanningError
 from plantorv.model.plan import MotionStep, PlanAction
 from plantorv.model.symbolic import PREDICATES, Atom
 from plantorv.planning.engines import RawAction
+from plantorv.planning.names import names_of
 
 # Motion primitives per domain action: (kind, index of the target parameter, target kind). Every action
 # has the arm first and the object it moves second.
@@ -193,13 +194,12 @@ def plan_actions(problem: Any, up_plan: Any) -> list[PlanAction]:
     """The plan's actions over the state's symbols (PDDL names read back: :mod:`plantorv.planning.names`)."""
     out = []
     arm_type = next((t for t in problem.user_types if t.name == "arm"), None)
-    back = {v: k for k, v in getattr(problem, "plantorv_names", {}).items()}
+    back = {v: k for k, v in names_of(problem).items()}
     ordered = sorted(up_plan.timed_actions, key=lambda x: (x[0], x[1].action.name))
     for i, (start, ai, d) in enumerate(ordered):
         params = tuple(back.get(str(x), str(x)) for x in ai.actual_parameters)
-        arm = next(
-            (back.get(str(x), str(x)) for x in ai.actual_parameters if x.is_object_exp() and x.object().type == arm_type), None
-        )
+        arm = next((s for s, x in zip(params, ai.actual_parameters, strict=True)
+                    if x.is_object_exp() and x.object().type == arm_type), None)
         g = ground(ai.action, params)
         out.append(
             PlanAction(

@@ -10,6 +10,7 @@ read back into symbols. Symbols that collide with nothing keep their name.
 from __future__ import annotations
 
 from collections.abc import Iterable
+from typing import Any
 
 # PDDL 2.1 keywords (unified-planning's writer renames these silently, which the plan text would not).
 PDDL_KEYWORDS = frozenset({
@@ -21,19 +22,17 @@ PDDL_KEYWORDS = frozenset({
 })
 
 
-def domain_names(problem: object) -> set[str]:
+def domain_names(problem: Any) -> set[str]:
     """Every name a unified-planning problem's domain defines (types, fluents, actions), lower case."""
-    names = {t.name for t in getattr(problem, "user_types", ())}
-    names |= {f.name for f in getattr(problem, "fluents", ())}
-    names |= {a.name for a in getattr(problem, "actions", ())}
+    names = {t.name for t in problem.user_types} | {f.name for f in problem.fluents} | {a.name for a in problem.actions}
     return {n.lower() for n in names}
 
 
 def escaped_names(symbols: Iterable[str], reserved: Iterable[str]) -> dict[str, str]:
     """Symbol → PDDL name for every symbol that needs another one (the rest keep theirs)."""
     syms = list(dict.fromkeys(symbols))
-    taken = {s.lower() for s in syms} | {r.lower() for r in reserved} | PDDL_KEYWORDS
     bad = {r.lower() for r in reserved} | PDDL_KEYWORDS
+    taken = bad | {s.lower() for s in syms}
     out: dict[str, str] = {}
     for s in sorted(syms):
         if s.lower() not in bad:
@@ -44,3 +43,11 @@ def escaped_names(symbols: Iterable[str], reserved: Iterable[str]) -> dict[str, 
         out[s] = f"{s}_{k}"
         taken.add(out[s].lower())
     return out
+
+
+ATTR = "plantorv_names"  # where build_problem keeps them on the unified-planning problem
+
+
+def names_of(problem: Any) -> dict[str, str]:
+    """The escaped names ``planning.problem.build_problem`` gave ``problem``'s objects (symbol → PDDL name)."""
+    return dict(getattr(problem, ATTR, {}))

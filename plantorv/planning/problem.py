@@ -14,6 +14,7 @@ from plantorv.errors import PlanningError
 from plantorv.model.symbolic import Atom
 from plantorv.planning import durations as dur
 from plantorv.planning.domains import parsed_domain
+from plantorv.planning.names import ATTR as NAMES_ATTR
 from plantorv.planning.names import domain_names, escaped_names
 from plantorv.planning.task import Task
 
@@ -54,7 +55,7 @@ def build_problem(task: Task, domain: str) -> Any:
     objs: dict[str, Any] = {}
     every = [a.symbol for a in task.arms] + list(task.items) + list(task.trays) + list(task.regions)
     names = escaped_names(every, domain_names(p))
-    p.plantorv_names = names  # read back by convert.plan_actions and kept in the Plan (pddl_names)
+    setattr(p, NAMES_ATTR, names)  # read back by convert.plan_actions and kept in the Plan (pddl_names)
 
     def add(symbols: list[str], type_name: str) -> None:
         for s in symbols:

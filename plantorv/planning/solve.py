@@ -14,6 +14,7 @@ from plantorv.model.plan import Plan
 from plantorv.model.symbolic import Arm, Goal, SymbolicState
 from plantorv.planning import convert, engines
 from plantorv.planning.domains import DOMAINS, choose_domain, domain_text
+from plantorv.planning.names import names_of
 from plantorv.planning.partial_order import derive_orderings
 from plantorv.planning.problem import build_problem
 from plantorv.planning.separation import EPSILON_S, separate
@@ -222,7 +223,7 @@ def _to_plan(
         orderings=tuple(orderings),
         state=task.state,
         symbols=symbols,
-        pddl_names=dict(getattr(problem, "plantorv_names", {})),
+        pddl_names=names_of(problem),
         scene_file=scene_file,
         solve_time_s=round(seconds, 4),
     )

@@ -11,6 +11,7 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
+from plantorv.perception.geometry import footprint_rect
 from plantorv.perception.segmenters.geometric_chroma import chroma_distance
 from plantorv.perception.segmenters.geometric_pieces import assign_nearest, big_components
 
@@ -85,13 +86,10 @@ def absorb_faces(labels: np.ndarray, h: np.ndarray, ab: np.ndarray, feat: np.nda
         m = (labels[sl] == k) & np.isfinite(h[sl]) & np.isfinite(ab[sl]).all(axis=-1)
         if int(m.sum()) < 5:
             continue
-        pts = ab[sl][m].astype(np.float32)
-        (cx, cy), (w, d), ang = cv2.minAreaRect(pts * 1000.0)
+        centre, sides, ang, _ = footprint_rect(ab[sl][m])
         t = np.radians(ang)
         axes = np.array([[np.cos(t), np.sin(t)], [-np.sin(t), np.cos(t)]], np.float32)
-        uv = (pts - np.array([cx, cy], np.float32) / 1000.0) @ axes.T
-        rect[k] = (np.array([cx, cy], np.float32) / 1000.0, axes, np.percentile(np.abs(uv), 99, axis=0),
-                   float(np.percentile(h[sl][m], 95)))
+        rect[k] = (np.array(centre, np.float32), axes, np.array(sides, np.float32) / 2.0, float(np.percentile(h[sl][m], 95)))
         colour[k] = np.median(feat[sl][labels[sl] == k], axis=0)
     lut = np.arange(n, dtype=np.int32)
     disk = np.ones((3, 3), np.uint8)

@@ -49,7 +49,7 @@ def _load_scene(source: str) -> Any:
 def _state_and_goal(scene_file: str, instruction: str | None, goal: str | None) -> tuple[Any, Any]:
     from plantorv.cli.access import state_with_access
     from plantorv.errors import InputError, KnowledgeError
-    from plantorv.knowledge.capacity import check_capacity
+    from plantorv.knowledge.capacity import make_room
     from plantorv.knowledge.facts import build_state
     from plantorv.model.symbolic import Goal
     from plantorv.perception.footprints import complete_footprints
@@ -67,8 +67,10 @@ def _state_and_goal(scene_file: str, instruction: str | None, goal: str | None) 
         except ImportError as exc:
             raise KnowledgeError(f"the instruction parser is not available ({exc}); pass --goal ATOMS instead") from exc
         g = parse_instruction(instruction, state)
-    check_capacity(scene, state, g.atoms)
-    return state, g
+    state, roomy = make_room(scene, state, g)
+    for note in roomy.notes[len(g.notes):]:
+        typer.echo(f"note: {note}", err=True)
+    return state, roomy
 
 
 def pddl(

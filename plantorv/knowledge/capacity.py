@@ -9,7 +9,9 @@ objects"), instead of failing at the last place with "no free spot".
 
 What stays: every object in the tray that the goal does not send elsewhere, except, in a tray that
 starts full, the graspable ones the goal says nothing of (planning sets those aside on the table to make
-room, as it does for ``room(T)``). Trays whose turn is unknown (no base-frame outline) are not checked here; ``room(T)`` and execution still are.
+room, as it does for ``room(T)``). When what enters does not fit beside what stays, the graspable objects
+the goal names nowhere leave too, largest first and as few as make room: :func:`check_capacity` returns
+their ``on_table`` atoms for the goal (the caller adds them and says so) rather than refusing. Trays whose turn is unknown (no base-frame outline) are not checked here; ``room(T)`` and execution still are.
 """
 
 from __future__ import annotations
@@ -20,8 +22,11 @@ from plantorv.errors import GoalError
 from plantorv.geometry import placing
 from plantorv.geometry.footprint import Footprint
 from plantorv.knowledge import spots
+from plantorv.logs import get_logger
 from plantorv.model.scene import Scene, SceneObject
-from plantorv.model.symbolic import Atom, SymbolicState
+from plantorv.model.symbolic import Atom, Derivation, Goal, SymbolicState
+
+log = get_logger("knowledge")
 
 NEAR_M = 0.06  # neighbours this close to a tray's outline can touch the fingers over its rim
 
@@ -66,8 +71,9 @@ def fits(tray: SceneObject, entering: Sequence[SceneObject], obstacles: Sequence
     return taken
 
 
-def check_capacity(scene: Scene, state: SymbolicState, goal: Sequence[Atom]) -> None:
-    """Raise a one-line :class:`GoalError` when a tray cannot hold what the goal sends into it."""
+def check_capacity(scene: Scene, state: SymbolicState, goal: Sequence[Atom]) -> list[Atom]:
+    """Raise a one-line :class:`GoalError` when a tray cannot hold what the goal sends into it; return the
+    ``on_table`` atoms of the objects that must first leave a tray to make room (see the module text)."""
     by_sym = {o.symbol: o for o in state.objects}
     by_id = {so.id: so for so in scene.objects}
     scene_of = {o.symbol: by_id[o.scene_id] for o in state.objects if o.scene_id in by_id}
@@ -77,6 +83,7 @@ def check_capacity(scene: Scene, state: SymbolicState, goal: Sequence[Atom]) -> 
         if a.predicate == "in" and a not in have and a.args[0] in scene_of and a.args[1] in scene_of:
             bound.setdefault(a.args[1], []).append(a.args[0])
     placed_by_goal = {a.args[0] for a in goal if a.predicate in ("in", "on", "on_table", "at_region")}
+    aside: list[Atom] = []
     for tray_sym, entering in sorted(bound.items()):
         tray = scene_of[tray_sym]
         inside = [a.args[0] for a in state.atoms if a.predicate == "in" and a.args[1] == tray_sym]
@@ -86,19 +93,30 @@ def check_capacity(scene: Scene, state: SymbolicState, goal: Sequence[Atom]) -> 
         staying = [s for s in inside if s not in entering
                    and (Atom(predicate="in", args=(s, tray_sym)) in goal
                         or s not in placed_by_goal and not (full and by_sym[s].graspable))]
-        near = _near(scene, tray, {scene_of[s].id for s in entering} | {tray.id}
-                     | {scene_of[s].id for s in inside if s not in staying})
-        obstacles = [(scene_of[s], by_sym[s].type) for s in staying if s in scene_of] + near
-        got = fits(tray, [scene_of[s] for s in entering], obstacles)
+        # Of those, the graspable ones the goal names nowhere may leave too, largest first, as few as make room.
+        movable = sorted((s for s in staying if s in scene_of and s not in placed_by_goal and by_sym[s].graspable
+                          and Atom(predicate="in", args=(s, tray_sym)) not in goal), key=lambda s: -_area(scene_of[s]))
+        left_out: list[str] = []
+        while True:
+            kept = [s for s in staying if s not in left_out]
+            near = _near(scene, tray, {scene_of[s].id for s in entering} | {tray.id}
+                         | {scene_of[s].id for s in inside if s not in kept})
+            obstacles = [(scene_of[s], by_sym[s].type) for s in kept if s in scene_of] + near
+            got = fits(tray, [scene_of[s] for s in entering], obstacles)
+            if got is None or len(got) >= len(entering) or len(left_out) == len(movable):
+                break
+            left_out.append(movable[len(left_out)])
         if got is None or len(got) >= len(entering):
+            aside += [Atom(predicate="on_table", args=(s,)) for s in left_out]
             continue
         left = sorted(s for s in entering if scene_of[s] not in got)
         raise GoalError(
             f"the {by_sym[tray_sym].tag or tray_sym} holds {len(got)} of these {len(entering)} objects "
             f"({', '.join(sorted(entering))}) with room for the gripper's fingers"
-            f"{' beside what stays in it (' + ', '.join(sorted(staying)) + ')' if staying else ''}; {', '.join(left)} would not fit — "
+            f"{' beside what stays in it (' + ', '.join(sorted(kept)) + ')' if kept else ''}; {', '.join(left)} would not fit — "
             "name another tray for them, or clear it first"
         )
+    return aside
 
 
 def _near(scene: Scene, tray: SceneObject, skip: set[str]) -> list[tuple[SceneObject, str]]:
@@ -117,3 +135,23 @@ def _near(scene: Scene, tray: SceneObject, skip: set[str]) -> list[tuple[SceneOb
             if shape != "tray":
                 out.append((o, "cylinder" if shape == "cylinder" else "box"))
     return out
+
+
+def make_room(scene: Scene, state: SymbolicState, goal: Goal) -> tuple[SymbolicState, Goal]:
+    """The state and goal to plan with: refused when a tray cannot hold what enters it, else with the
+    set-aside atoms of :func:`check_capacity` in the goal (a note names each object that leaves a tray to
+    make room) and those trays without ``room(T)`` in the state — one free spot is not room for all that
+    enters, so the plan takes the set-aside objects out before it puts anything in."""
+    aside = [a for a in check_capacity(scene, state, goal.atoms) if a not in goal.atoms]
+    if not aside:
+        return state, goal
+    where = {a.args[0]: a.args[1] for a in state.atoms if a.predicate == "in"}
+    notes = tuple(f"{a.args[0]} leaves the {where.get(a.args[0], 'tray')} to make room" for a in aside)
+    log.info("set aside to make room: %s", ", ".join(a.args[0] for a in aside))
+    why = tuple(Derivation(atom=a, rule="capacity: set aside to make room",
+                           support=tuple(b for b in state.atoms if b.predicate == "in" and b.args[0] == a.args[0]))
+                for a in aside)
+    full = {Atom(predicate="room", args=(where[a.args[0]],)) for a in aside if a.args[0] in where}
+    state = state.model_copy(update={"atoms": tuple(a for a in state.atoms if a not in full)})
+    return state, goal.model_copy(update={"atoms": (*goal.atoms, *aside), "notes": (*goal.notes, *notes),
+                                          "derivations": (*goal.derivations, *why) if goal.derivations else ()})

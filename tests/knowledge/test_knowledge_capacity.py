@@ -9,9 +9,10 @@ import pytest
 
 from plantorv.errors import GoalError
 from plantorv.io.scenefile import scene_from_dict
-from plantorv.knowledge.capacity import check_capacity
+from plantorv.knowledge.capacity import check_capacity, make_room
 from plantorv.knowledge.facts import build_state
 from plantorv.knowledge.goals import parse_instruction
+from plantorv.model.symbolic import Atom
 from tests.knowledge.knowledge_catalogue import block, scene, tray
 
 CUBE = (0.05, 0.05, 0.04)
@@ -51,12 +52,56 @@ def test_what_fits_passes() -> None:
 def test_what_stays_in_the_tray_takes_its_room() -> None:
     sc = _scene(2, inside=1)
     state = build_state(sc)
-    goal = parse_instruction("put the green blocks in the red tray", state)
-    with pytest.raises(GoalError, match="holds 1 of these 2 objects .* beside what stays in it"):
+    # The goal wants the white block to stay: refused, naming it.
+    goal = parse_instruction("put the green blocks and the white block in the red tray", state)
+    with pytest.raises(GoalError, match="holds 1 of these 2 objects .* beside what stays in it \\(white_block\\)"):
         check_capacity(sc, state, goal.atoms)
     # Sent elsewhere by the same goal, it leaves room.
     goal2 = parse_instruction("put the green blocks in the red tray and the white block in the blue tray", state)
-    check_capacity(sc, state, goal2.atoms)
+    assert check_capacity(sc, state, goal2.atoms) == []
+
+
+def test_an_object_the_goal_never_names_leaves_the_tray_to_make_room() -> None:
+    """Seed 5211 of the varied soak: a yellow block (no yellow tray) sat in the blue tray, and the two blue
+    blocks did not both fit beside it; the run was refused although taking it out makes room."""
+    sc = _scene(2, inside=1)
+    state = build_state(sc)
+    goal = parse_instruction("put the green blocks in the red tray", state)
+    assert check_capacity(sc, state, goal.atoms) == [Atom(predicate="on_table", args=("white_block",))]
+    plan_state, roomy = make_room(sc, state, goal)
+    assert roomy.atoms[:len(goal.atoms)] == goal.atoms and roomy.atoms[-1] == Atom(predicate="on_table", args=("white_block",))
+    assert any("white_block leaves the red_tray to make room" in n for n in roomy.notes)
+    # One free spot is not room for both: the plan's state has no room(red_tray), so the white block leaves first.
+    room = Atom(predicate="room", args=("red_tray",))
+    assert state.holds(room) and not plan_state.holds(room)
+    # Only as many as make room: with one block entering, the white block stays where it is.
+    one = parse_instruction("put the first green block in the red tray", state)
+    assert make_room(sc, state, one) == (state, one)
+
+
+def test_the_plan_takes_the_set_aside_object_out_before_anything_goes_in() -> None:
+    from plantorv.planning.backends import make_planner
+
+    sc = _scene(2, inside=1)
+    state = build_state(sc)
+    plan_state, goal = make_room(sc, state, parse_instruction("put the green blocks in the red tray", state))
+    plan = make_planner("lpg", timeout_s=30).plan(plan_state, goal)
+    steps = [(a.name, a.parameters) for a in sorted(plan.actions, key=lambda a: a.start)]
+    out = next(i for i, (_, args) in enumerate(steps) if "white_block" in args)
+    ins = [i for i, (name, args) in enumerate(steps) if "red_tray" in args and "white_block" not in args]
+    assert ins and all(i > out for i in ins), steps
+
+
+def test_an_object_too_big_to_grasp_stays_and_the_goal_is_refused() -> None:
+    objs = [_turned_tray("t", "red", (0.30, 0.20)), tray("u", "blue", (0.30, -0.22))]
+    objs += [block(f"b{i}", "green", (0.15 + 0.07 * i, -0.02), size=CUBE) for i in range(2)]
+    objs.append(block("i0", "white", (0.30, 0.20), bottom=0.005, size=(0.10, 0.095, 0.03)))  # wider than the open fingers
+    sc = scene_from_dict(scene(objs))
+    state = build_state(sc)
+    assert not state.object("white_block").graspable
+    goal = parse_instruction("put the green blocks in the red tray", state)
+    with pytest.raises(GoalError, match="beside what stays in it \\(white_block\\)"):
+        check_capacity(sc, state, goal.atoms)
 
 
 def test_the_cli_refuses_an_overfull_tray_in_one_line(tmp_path: Any, cli: Any) -> None:

@@ -138,6 +138,21 @@ def test_a_wider_block_on_a_narrower_one_of_its_colour_is_two_objects() -> None:
     assert tags["high"] == "purple block" and tags["low"] == "purple block", tags
 
 
+def test_a_wider_block_on_a_narrower_one_standing_on_the_table_is_two_objects() -> None:
+    # Varied soak seed 5183: a 42 x 40 mm brown block turned on a 32 x 31 mm one on the table. The stack's
+    # lowest 15 mm had no depth and the outline steps out by only ~11 mm: it was one 81 mm-tall "brown block",
+    # the plan moved the pair as one, and the block found under it later had no room left in the tray.
+    from plantorv.sim.scenes import random_world
+
+    w = random_world(5183, 1)
+    assert w.get("brown_block_3").support == "brown_block_2" and w.get("brown_block_2").support == "table"
+    sc, scene = perceive_world(w, 1.0, seed=5184)
+    found = {m.gt_id for m in sc.matches if m.pred_id}
+    assert {"brown_block_2", "brown_block_3"} <= found, tags_by_object(sc, scene)
+    high = scene.get(next(m.pred_id for m in sc.matches if m.gt_id == "brown_block_3"))
+    assert high.size_m is not None and high.size_m[2] == pytest.approx(0.044, abs=0.008)
+
+
 def test_blocks_of_neighbouring_colours_and_one_size_stacked_are_two_objects() -> None:
     # One hue and one outline: only the colour of the faces changes, at one height. World 40045: an orange
     # block on a brown one on a white one was seen as a tall "orange block" on the white one.

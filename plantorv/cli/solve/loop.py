@@ -200,16 +200,18 @@ def run_solve(opts: SolveOptions, run: RunFolder, source: FrameSource, progress:
                 if first_goal is None:
                     raise
                 goal = _carried(first_goal, first_state, kb.state, exc)
-            run.write_text("goal.lp", _goal_text(goal))
-            from plantorv.knowledge.capacity import check_capacity
+            from plantorv.knowledge.capacity import make_room
 
-            check_capacity(scene, kb.state, goal.atoms)  # a tray that cannot hold what goes in: refused now
-        if first_goal is None:
-            first_goal, first_state = goal, kb.state
+            asked = goal
+            # A tray that cannot hold what goes in: refused now; what must leave a tray first joins the goal.
+            plan_state, goal = make_room(scene, kb.state, asked)
+            run.write_text("goal.lp", _goal_text(goal))
+        if first_goal is None:  # what was asked, not the means: verification never requires a set-aside
+            first_goal, first_state = asked, kb.state
         progress("goal", " ".join(str(a) for a in goal.atoms), True)
         now: dict[str, bool] = {str(a): v for a, v in verify(goal, kb.state).items()}
         lost: list[str] = []
-        if goal is not first_goal:
+        if asked is not first_goal:
             by_class, lost = verify_by_class(first_goal.atoms, first_state, kb.state)
             now.update(by_class)
         if all(now.values()) and not lost:
@@ -221,11 +223,11 @@ def run_solve(opts: SolveOptions, run: RunFolder, source: FrameSource, progress:
         from plantorv.planning.solve import prepare, write_pddl
 
         with run.step("pddl"):
-            _task, dom, problem = prepare(kb.state, goal, opts.domain, opts.arms)
+            _task, dom, problem = prepare(plan_state, goal, opts.domain, opts.arms)
             write_pddl(problem, dom, run.attempt_dir)
         with run.step("plan") as st:
             plan = make_planner(opts.planner, timeout_s=opts.timeout_s, domain=opts.domain,
-                                arms=opts.arms).plan(kb.state, goal, scene_file=str(run.path("scene.json")))
+                                arms=opts.arms).plan(plan_state, goal, scene_file=str(run.path("scene.json")))
             from plantorv.planning import render
 
             run.write_text("plan.json", plan.model_dump_json(indent=2) + "\n")

@@ -47,7 +47,8 @@ FACE_MIN_PX = 25  # scattered up-facing points (inside a mug) are no face
 # steps out where the upper one starts. Seen across the line of sight, the part above is at least
 # STEP_WIDER_M wider than anything in the STEP_BAND_M below, keeps its width to within STEP_FLAT_M up to
 # its top, and both parts are MIN_GAP_M tall.
-STEP_WIDER_M = 0.012
+STEP_WIDER_M = 0.009
+FOOT_LOST_M = 0.025
 STEP_FLAT_M = 0.006
 STEP_BAND_M = 0.02
 STEP_SIDE_M = 0.004  # ... and on each side by this much (a block in front would hide one side only)
@@ -160,6 +161,9 @@ def overhang_cut(hv: np.ndarray, ab: np.ndarray) -> float | None:
     bottom, top = float(np.percentile(hv, 2)), float(np.percentile(hv, 98))
     if top - bottom < 2 * MIN_GAP_M:
         return None
+    # A foot seen this low may stand on the table, its lowest centimetres lost at grazing angles: the lower
+    # part's height counts from the table then.
+    floor = bottom if bottom > FOOT_LOST_M else 0.0
     edges = np.arange(np.floor(bottom / BIN_M) * BIN_M, top + BIN_M, BIN_M)
     lo, hi = _sides(hv, ab @ side, edges)
     width = hi - lo
@@ -169,7 +173,7 @@ def overhang_cut(hv: np.ndarray, ab: np.ndarray) -> float | None:
     found: float | None = None
     for c in range(1 + band, edges.size):
         cut = float(edges[c])
-        if cut < max(bottom + MIN_GAP_M, MIN_LEVEL_M) or cut > top - MIN_GAP_M:
+        if cut < max(floor + MIN_GAP_M, MIN_LEVEL_M) or cut > top - MIN_GAP_M:
             continue
         # A guard band each side of the cut: the step itself smears over a band of mixed heights. The whole
         # upper part, up to its top face, keeps one width (a block; not a mug's handle, not a bowl's

@@ -70,6 +70,9 @@ def execute(
     if not (speed > 0):
         raise InputError(f"--speed must be positive, got {speed}", field="--speed")
     plan = load_plan(plan_file)
+    if plan.user_pddl is not None:
+        raise ExecutionError(f"{plan_file} is a plan for the user's domain {plan.domain!r}: plantorv executes only "
+                             "plans it made from a scene (plantorv plan SCENE ...)")
     scene_path = scene_path_for(plan, plan_file, scene_file)
     if scene_path is None:
         raise InputError("the plan names no scene file; pass --scene scene.json", field="--scene")

@@ -94,13 +94,14 @@ def pddl(
 
 
 def plan(
-    scene_file: str = typer.Argument(..., help="Scene JSON (from `plantorv perceive`), or sim:demo:NAME."),
+    scene_file: str = typer.Argument(None, help="Scene JSON (from `plantorv perceive`), or sim:demo:NAME."),
     instruction: str = typer.Argument(None, help="What to do, in English."),
     out: Path = typer.Option(..., "-o", "--out", help="Plan JSON to write."),
     goal: str = typer.Option(None, "--goal", help="Goal atoms instead of an instruction: 'in(a,t), on(b,c)'."),
     planner: str = typer.Option("auto", "--planner", help="auto (portfolio: LPG first, Tamer joins), lpg, lpg-quality (shorter plans), tamer or aries."),
     timeout: float = typer.Option(60.0, "--timeout", help="Hard wall-clock bound for the engines, seconds."),
-    domain: str = typer.Option("auto", "--domain", help="auto, tray-sorting, stacking or tabletop."),
+    domain: str = typer.Option("auto", "--domain", help="auto, tray-sorting, stacking or tabletop; or your own domain file D.pddl with --problem."),
+    problem: Path = typer.Option(None, "--problem", help="Your own PDDL problem file (with --domain D.pddl, no scene): temporal or classical."),
     arms: int = typer.Option(None, "--arms", help="Number of arms (extra arms mirror the first across the table)."),
     pddl_plan: Path = typer.Option(None, "--pddl-plan", help="Also write the plan as PDDL plan text."),
     gantt: Path = typer.Option(None, "--gantt", help="Also write a Gantt chart PNG (one lane per arm)."),
@@ -113,8 +114,15 @@ def plan(
     check_planner(planner)  # unknown or missing engine fails before any work
     if timeout <= 0:
         raise PlanningError(f"--timeout must be positive (got {timeout:g})")
-    state, g = _state_and_goal(scene_file, instruction, goal)
-    result = make_planner(planner, timeout_s=timeout, domain=domain, arms=arms).plan(state, g, scene_file=scene_file)
+    user_domain = domain.lower().endswith(".pddl") or Path(domain).is_file()
+    if problem is not None or user_domain:
+        result = _user_plan(scene_file, instruction, goal, domain, problem, arms, planner, timeout)
+    else:
+        if scene_file is None:
+            raise InputError("give a scene (a scene JSON or sim:demo:NAME), or your own PDDL with --domain D.pddl "
+                             "--problem P.pddl", field="scene")
+        state, g = _state_and_goal(scene_file, instruction, goal)
+        result = make_planner(planner, timeout_s=timeout, domain=domain, arms=arms).plan(state, g, scene_file=scene_file)
     target = out
     try:
         write_text_atomic(out, result.model_dump_json(indent=2))
@@ -130,5 +138,25 @@ def plan(
         raise InputError(f"cannot write: {exc.strerror or exc}", source=target) from exc
     if timeline:
         typer.echo(render.timeline_text(result), nl=False)
-    typer.echo(f"plan: {len(result.actions)} actions, makespan {result.makespan:.2f} s, domain {result.domain}, "
+    span = f"{len(result.actions)} steps" if result.classical else f"makespan {result.makespan:.2f} s"
+    typer.echo(f"plan: {len(result.actions)} actions, {span}, domain {result.domain}, "
                f"engine {result.engine}, validated -> {out}")
+
+
+def _user_plan(scene_file: str | None, instruction: str | None, goal: str | None, domain: str, problem: Path | None,
+               arms: int | None, planner: str, timeout: float) -> Any:
+    """``--domain D.pddl --problem P.pddl``: the user's own PDDL, no scene."""
+    from plantorv.errors import InputError
+    from plantorv.planning import userpddl
+
+    if problem is None:
+        raise InputError(f"--domain {domain} is a domain file: give its problem with --problem P.pddl", field="problem")
+    if not (domain.lower().endswith(".pddl") or Path(domain).is_file()):
+        raise InputError(f"--problem needs the domain file it belongs to (--domain D.pddl), not {domain!r}",
+                         field="domain")
+    extra = [what for what, v in (("a scene", scene_file), ("an instruction", instruction), ("--goal", goal),
+                                  ("--arms", arms)) if v is not None]
+    if extra:
+        raise InputError(f"{', '.join(extra)} cannot go with --domain/--problem: the problem file has the objects, "
+                         "the initial state and the goal", field="problem")
+    return userpddl.solve(userpddl.read(domain, problem), planner, timeout)

@@ -118,6 +118,9 @@ def compile_plan(
     timeout_floor_s: float = TIMEOUT_FLOOR_S,
 ) -> CompiledTree:
     """Build the tree; the world state on the blackboard starts as the plan's initial atoms."""
+    if plan.user_pddl is not None:
+        raise ExecutionError(f"this is a plan for the user's domain {plan.domain!r} ({plan.user_pddl[0]}); "
+                             "plantorv executes only plans it made from a scene (plantorv plan SCENE ...)")
     ctx = ctx or ExecContext(namespace=new_namespace())
     arm_of = {a.index: a.arm or default_arm(plan) for a in plan.actions}
     order: dict[str, list[int]] = {}

@@ -79,6 +79,10 @@ class Plan(Frozen):
     pddl_names: dict[str, str] = Field(default_factory=dict)
     scene_file: str | None = None
     solve_time_s: float | None = None
+    # A plan for a domain and problem the user brought (``plantorv plan --domain D --problem P``): the two
+    # files; such a plan is for reading and validating, never for execution.
+    user_pddl: tuple[str, str] | None = None
+    classical: bool = False  # a sequential plan: each step one time unit
 
     @model_validator(mode="after")
     def _consistent(self) -> Plan:

@@ -221,10 +221,14 @@ def _solve_in_child(conn: Connection, engine: str, problem: Any) -> None:
         actions: list[RawAction] = []
         if status in (S.SOLVED_SATISFICING, S.SOLVED_OPTIMALLY) and result.plan is not None:
             plan = result.plan
-            if not hasattr(plan, "timed_actions"):
-                raise RuntimeError(f"{engine} returned a {type(plan).__name__}, not a time-triggered plan")
-            for start, ai, d in plan.timed_actions:
-                actions.append((str(start), ai.action.name, tuple(str(x) for x in ai.actual_parameters), str(d)))
+            if hasattr(plan, "timed_actions"):
+                for start, ai, d in plan.timed_actions:
+                    actions.append((str(start), ai.action.name, tuple(str(x) for x in ai.actual_parameters), str(d)))
+            elif hasattr(plan, "actions"):  # a classical problem's sequential plan: step i at time i
+                for i, ai in enumerate(plan.actions):
+                    actions.append((str(i), ai.action.name, tuple(str(x) for x in ai.actual_parameters), "0"))
+            else:
+                raise RuntimeError(f"{engine} returned a {type(plan).__name__}, not a time-triggered or sequential plan")
             outcome = EngineOutcome(engine, "solved", actions)
         elif status == S.UNSOLVABLE_PROVEN:
             outcome = EngineOutcome(engine, "unsolvable-proven")

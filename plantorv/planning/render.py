@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from plantorv.io.atomic import write_atomic
-from plantorv.model.plan import Plan
+from plantorv.model.plan import Plan, PlanAction
 
 _LANE_H = 46
 _LEFT = 90
@@ -19,6 +19,8 @@ _COLOURS = [(66, 135, 245), (245, 166, 66), (80, 190, 120), (200, 90, 200), (90,
 def pddl_plan_text(plan: Plan) -> str:
     """``start: (action args) [duration]`` lines, as VAL and most temporal planners print them."""
     lines = [f"; plantorv plan: domain {plan.domain}, engine {plan.engine}, makespan {plan.makespan:.3f}"]
+    if plan.classical:  # a sequential plan: the actions in order, as classical planners and VAL write them
+        return "\n".join([*lines, *(f"({' '.join((a.name, *a.parameters))})" for a in plan.actions)]) + "\n"
     for a in plan.actions:
         params = (plan.pddl_names.get(x, x) for x in a.parameters)  # the names problem.pddl gives them
         lines.append(f"{a.start:.4f}: ({' '.join((a.name, *params))}) [{a.duration:.4f}]")
@@ -44,7 +46,7 @@ def gantt_image(plan: Plan, width: int = 1000) -> np.ndarray:
     """BGR image: one lane per arm, one bar per action, labelled, with a time axis."""
     import cv2
 
-    arms = sorted({a.arm or "-" for a in plan.actions}) or ["arm1"]
+    arms = sorted({_lane(a) for a in plan.actions}) or ["arm1"]
     height = _TOP + _LANE_H * len(arms) + _BOTTOM
     img = np.full((height, width, 3), 255, np.uint8)
     span = max(plan.makespan, 1e-6)
@@ -55,7 +57,7 @@ def gantt_image(plan: Plan, width: int = 1000) -> np.ndarray:
         cv2.putText(img, arm, (8, y0 + _LANE_H // 2 + 5), font, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
         cv2.line(img, (_LEFT, y0 + _LANE_H), (width - 10, y0 + _LANE_H), (220, 220, 220), 1)
     for a in plan.actions:
-        k = arms.index(a.arm or "-")
+        k = arms.index(_lane(a))
         x0 = _LEFT + int(round(a.start * scale))
         x1 = max(x0 + 2, _LEFT + int(round(a.end * scale)) - 1)
         y0 = _TOP + k * _LANE_H + 6
@@ -63,7 +65,7 @@ def gantt_image(plan: Plan, width: int = 1000) -> np.ndarray:
         colour = _COLOURS[a.index % len(_COLOURS)]
         cv2.rectangle(img, (x0, y0), (x1, y1), colour, -1)
         cv2.rectangle(img, (x0, y0), (x1, y1), (40, 40, 40), 1)
-        label = a.parameters[1] if len(a.parameters) > 1 else a.name
+        label = a.parameters[1] if a.arm and len(a.parameters) > 1 else a.name
         (tw, _), _ = cv2.getTextSize(label, font, 0.35, 1)
         if tw < x1 - x0 - 4:
             cv2.putText(img, label, (x0 + 3, y1 - 8), font, 0.35, (0, 0, 0), 1, cv2.LINE_AA)
@@ -78,6 +80,12 @@ def gantt_image(plan: Plan, width: int = 1000) -> np.ndarray:
     cv2.putText(img, f"{plan.domain} / {plan.engine}: makespan {plan.makespan:.1f} s", (_LEFT, 18), font, 0.5,
                 (0, 0, 0), 1, cv2.LINE_AA)
     return img
+
+
+def _lane(a: PlanAction) -> str:
+    """An action's Gantt lane: its arm; in a user's domain (no arms), its first parameter — the agent
+    (satellite, truck, rover) in most domains."""
+    return a.arm or (a.parameters[0] if a.parameters else "-")
 
 
 def _nice_step(span: float) -> float:

@@ -12,6 +12,7 @@ not interfere are left free, so two arms' branches may start together.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from fractions import Fraction
 from typing import Any
 
@@ -22,6 +23,14 @@ from plantorv.planning.engines import RawAction
 log = get_logger("planning")
 
 EPSILON_S = Fraction(1, 100)  # VAL's default tolerance; Tamer's own separation
+
+Touched = list[tuple[frozenset[Any], frozenset[Any]]]
+Touch = Callable[[list[RawAction]], Touched]  # actions → (read or written, written) of each
+Meet = Callable[[frozenset[Any], frozenset[Any]], bool]  # do two such sets share something?
+
+
+def _disjoint_meet(a: frozenset[Any], b: frozenset[Any]) -> bool:
+    return not a.isdisjoint(b)
 
 
 def _touch(problem: Any, actions: list[RawAction]) -> list[tuple[frozenset[Any], frozenset[Any]]]:
@@ -34,16 +43,19 @@ def _touch(problem: Any, actions: list[RawAction]) -> list[tuple[frozenset[Any],
     return out
 
 
-def constraints(problem: Any, actions: list[RawAction], eps: Fraction = EPSILON_S) -> list[tuple[int, int, Fraction]]:
-    """``(i, j, c)``: start_j ≥ start_i + c, for every ordered happening pair of interfering actions."""
+def constraints(problem: Any, actions: list[RawAction], eps: Fraction = EPSILON_S, touch_fn: Touch | None = None,
+                meet: Meet = _disjoint_meet) -> list[tuple[int, int, Fraction]]:
+    """``(i, j, c)``: start_j ≥ start_i + c, for every ordered happening pair of interfering actions
+    (``touch_fn``/``meet``: what each action touches and whether two touch the same; default: the shipped
+    domains' boolean atoms)."""
     starts = [Fraction(a[0]) for a in actions]
     durs = [Fraction(a[3]) for a in actions]
-    touch = _touch(problem, actions)
+    touch = touch_fn(actions) if touch_fn is not None else _touch(problem, actions)
     out: list[tuple[int, int, Fraction]] = []
     for i in range(len(actions)):
         for j in range(i + 1, len(actions)):
             (t_i, w_i), (t_j, w_j) = touch[i], touch[j]
-            if w_i.isdisjoint(t_j) and w_j.isdisjoint(t_i):
+            if not meet(w_i, t_j) and not meet(w_j, t_i):
                 continue
             for off_i in (Fraction(0), durs[i]):
                 for off_j in (Fraction(0), durs[j]):
@@ -70,13 +82,13 @@ def earliest_starts(n: int, cons: list[tuple[int, int, Fraction]], lower: list[F
 
 
 def separate(problem: Any, actions: list[RawAction], eps: Fraction = EPSILON_S,
-             from_zero: bool = True) -> list[RawAction] | None:
+             from_zero: bool = True, touch: Touch | None = None, meet: Meet = _disjoint_meet) -> list[RawAction] | None:
     """``actions`` rescheduled with every dependent pair of happenings ``eps`` apart (None: impossible).
     ``from_zero``: starts as early as the constraints allow; else no action starts before it did."""
     if not actions:
         return []
     # In the plan's own order most constraints settle in one Bellman-Ford pass.
-    cons = sorted(constraints(problem, actions, eps), key=lambda c: (Fraction(actions[c[0]][0]), c[0]))
+    cons = sorted(constraints(problem, actions, eps, touch, meet), key=lambda c: (Fraction(actions[c[0]][0]), c[0]))
     lower = [Fraction(0)] * len(actions) if from_zero else [Fraction(a[0]) for a in actions]
     s = earliest_starts(len(actions), cons, lower)
     if s is None:

@@ -1,0 +1,197 @@
+"""IPC-style domains and seeded problem generators for ``plantorv plan --domain --problem`` (tests and bench).
+
+Written for plantorv in the shape of the IPC benchmarks a user might bring: classical 4-operator
+blocksworld, a temporal satellite domain (slew durations from functions), a temporal driverlog domain whose
+``at`` takes ``(either truck driver package)`` and whose ``walk`` moves ``(either driver)``-typed agents.
+Each generator returns (domain text, problem text); ``size`` is the IPC problem number's scale.
+"""
+
+from __future__ import annotations
+
+import random
+
+BLOCKSWORLD = """(define (domain blocksworld)
+  (:requirements :strips :typing)
+  (:types block)
+  (:predicates (on ?x - block ?y - block) (ontable ?x - block) (clear ?x - block) (handempty) (holding ?x - block))
+  (:action pick-up :parameters (?x - block)
+    :precondition (and (clear ?x) (ontable ?x) (handempty))
+    :effect (and (not (ontable ?x)) (not (clear ?x)) (not (handempty)) (holding ?x)))
+  (:action put-down :parameters (?x - block)
+    :precondition (holding ?x)
+    :effect (and (not (holding ?x)) (clear ?x) (handempty) (ontable ?x)))
+  (:action stack :parameters (?x - block ?y - block)
+    :precondition (and (holding ?x) (clear ?y))
+    :effect (and (not (holding ?x)) (not (clear ?y)) (clear ?x) (handempty) (on ?x ?y)))
+  (:action unstack :parameters (?x - block ?y - block)
+    :precondition (and (on ?x ?y) (clear ?x) (handempty))
+    :effect (and (holding ?x) (clear ?y) (not (clear ?x)) (not (handempty)) (not (on ?x ?y)))))
+"""
+
+SATELLITE = """(define (domain satellite-time)
+  (:requirements :strips :typing :durative-actions :fluents)
+  (:types satellite direction instrument mode)
+  (:predicates (on_board ?i - instrument ?s - satellite) (supports ?i - instrument ?m - mode)
+               (pointing ?s - satellite ?d - direction) (power_avail ?s - satellite) (power_on ?i - instrument)
+               (calibrated ?i - instrument) (have_image ?d - direction ?m - mode)
+               (calibration_target ?i - instrument ?d - direction))
+  (:functions (slew_time ?a - direction ?b - direction) (calibration_time ?i - instrument ?d - direction))
+  (:durative-action turn_to
+    :parameters (?s - satellite ?d_new - direction ?d_prev - direction)
+    :duration (= ?duration (slew_time ?d_prev ?d_new))
+    :condition (and (at start (pointing ?s ?d_prev)))
+    :effect (and (at end (pointing ?s ?d_new)) (at start (not (pointing ?s ?d_prev)))))
+  (:durative-action switch_on
+    :parameters (?i - instrument ?s - satellite)
+    :duration (= ?duration 2)
+    :condition (and (over all (on_board ?i ?s)) (at start (power_avail ?s)))
+    :effect (and (at end (power_on ?i)) (at start (not (calibrated ?i))) (at start (not (power_avail ?s)))))
+  (:durative-action switch_off
+    :parameters (?i - instrument ?s - satellite)
+    :duration (= ?duration 1)
+    :condition (and (over all (on_board ?i ?s)) (at start (power_on ?i)))
+    :effect (and (at start (not (power_on ?i))) (at end (power_avail ?s))))
+  (:durative-action calibrate
+    :parameters (?s - satellite ?i - instrument ?d - direction)
+    :duration (= ?duration (calibration_time ?i ?d))
+    :condition (and (over all (on_board ?i ?s)) (over all (calibration_target ?i ?d))
+                    (at start (pointing ?s ?d)) (over all (power_on ?i)) (at end (power_on ?i)))
+    :effect (at end (calibrated ?i)))
+  (:durative-action take_image
+    :parameters (?s - satellite ?d - direction ?i - instrument ?m - mode)
+    :duration (= ?duration 7)
+    :condition (and (over all (calibrated ?i)) (over all (on_board ?i ?s)) (over all (supports ?i ?m))
+                    (over all (power_on ?i)) (over all (pointing ?s ?d)) (at end (power_on ?i)))
+    :effect (at end (have_image ?d ?m))))
+"""
+
+DRIVERLOG = """(define (domain driverlog-time)
+  (:requirements :typing :durative-actions :fluents)
+  (:types location truck driver package - object)
+  (:predicates (at ?x - (either truck driver package) ?l - location) (in ?p - package ?t - truck)
+               (driving ?d - driver ?t - truck) (link ?a - location ?b - location) (path ?a - location ?b - location)
+               (empty ?t - truck))
+  (:functions (time_to_walk ?a - location ?b - location) (time_to_drive ?a - location ?b - location))
+  (:durative-action load_truck
+    :parameters (?p - package ?t - truck ?l - location)
+    :duration (= ?duration 2)
+    :condition (and (over all (at ?t ?l)) (at start (at ?p ?l)))
+    :effect (and (at start (not (at ?p ?l))) (at end (in ?p ?t))))
+  (:durative-action unload_truck
+    :parameters (?p - package ?t - truck ?l - location)
+    :duration (= ?duration 2)
+    :condition (and (over all (at ?t ?l)) (at start (in ?p ?t)))
+    :effect (and (at start (not (in ?p ?t))) (at end (at ?p ?l))))
+  (:durative-action board_truck
+    :parameters (?d - driver ?t - truck ?l - location)
+    :duration (= ?duration 1)
+    :condition (and (over all (at ?t ?l)) (at start (at ?d ?l)) (at start (empty ?t)))
+    :effect (and (at start (not (at ?d ?l))) (at end (driving ?d ?t)) (at start (not (empty ?t)))))
+  (:durative-action disembark_truck
+    :parameters (?d - driver ?t - truck ?l - location)
+    :duration (= ?duration 1)
+    :condition (and (over all (at ?t ?l)) (at start (driving ?d ?t)))
+    :effect (and (at start (not (driving ?d ?t))) (at end (at ?d ?l)) (at end (empty ?t))))
+  (:durative-action drive_truck
+    :parameters (?t - truck ?a - location ?b - location ?d - driver)
+    :duration (= ?duration (time_to_drive ?a ?b))
+    :condition (and (at start (at ?t ?a)) (over all (driving ?d ?t)) (at start (link ?a ?b)))
+    :effect (and (at start (not (at ?t ?a))) (at end (at ?t ?b))))
+  (:durative-action walk
+    :parameters (?w - (either driver) ?a - location ?b - location)
+    :duration (= ?duration (time_to_walk ?a ?b))
+    :condition (and (at start (at ?w ?a)) (at start (path ?a ?b)))
+    :effect (and (at start (not (at ?w ?a))) (at end (at ?w ?b)))))
+"""
+
+
+def blocksworld(size: int, seed: int = 0) -> tuple[str, str]:
+    """``size`` blocks in random towers, to be rebuilt as other random towers."""
+    rng = random.Random(seed * 1000 + size)
+    names = [f"b{i}" for i in range(1, size + 1)]
+
+    def towers() -> list[list[str]]:
+        order = names[:]
+        rng.shuffle(order)
+        out: list[list[str]] = []
+        for b in order:
+            if out and rng.random() < 0.6:
+                out[rng.randrange(len(out))].append(b)
+            else:
+                out.append([b])
+        return out
+
+    init = ["(handempty)"]
+    for t in towers():
+        init += [f"(ontable {t[0]})", f"(clear {t[-1]})"] + [f"(on {a} {b})" for b, a in zip(t, t[1:], strict=False)]
+    goal = [f"(on {a} {b})" for t in towers() for b, a in zip(t, t[1:], strict=False)]
+    if not goal:
+        goal = [f"(on {names[0]} {names[1]})"] if size > 1 else [f"(ontable {names[0]})"]
+    problem = (f"(define (problem bw-{size}-{seed}) (:domain blocksworld)\n  (:objects {' '.join(names)} - block)\n"
+               f"  (:init {' '.join(init)})\n  (:goal (and {' '.join(goal)})))\n")
+    return BLOCKSWORLD, problem
+
+
+def satellite(size: int, seed: int = 0) -> tuple[str, str]:
+    """About ``size``/2 + 1 satellites, ``size`` + 2 directions, ``size`` images to take."""
+    rng = random.Random(seed * 1000 + size)
+    sats = [f"sat{i}" for i in range(max(1, size // 2 + 1))]
+    dirs = [f"dir{i}" for i in range(size + 3)]
+    modes = [f"mode{i}" for i in range(min(3, 1 + size // 3))]
+    objs, init = [], []
+    instruments = []
+    for s in sats:
+        init += [f"(power_avail {s})", f"(pointing {s} {rng.choice(dirs)})"]
+        for k in range(rng.choice((1, 2))):
+            i = f"ins_{s}_{k}"
+            instruments.append(i)
+            init.append(f"(on_board {i} {s})")
+            target = rng.choice(dirs)
+            init += [f"(calibration_target {i} {target})", f"(= (calibration_time {i} {target}) {rng.randint(3, 9)})"]
+            for m in rng.sample(modes, rng.randint(1, len(modes))):
+                init.append(f"(supports {i} {m})")
+    supported = {m for line in init if line.startswith("(supports") for m in [line.split()[2].rstrip(")")]}
+    for a in dirs:
+        for b in dirs:
+            if a != b:
+                init.append(f"(= (slew_time {a} {b}) {rng.randint(5, 40)})")
+    goal = [f"(have_image {d} {rng.choice(sorted(supported))})" for d in rng.sample(dirs, min(size, len(dirs)))]
+    goal += [f"(pointing {sats[0]} {dirs[0]})"] if size % 2 else []
+    objs = [f"{' '.join(sats)} - satellite", f"{' '.join(dirs)} - direction", f"{' '.join(instruments)} - instrument",
+            f"{' '.join(modes)} - mode"]
+    problem = (f"(define (problem sat-{size}-{seed}) (:domain satellite-time)\n  (:objects {' '.join(objs)})\n"
+               f"  (:init {' '.join(init)})\n  (:goal (and {' '.join(goal)})))\n")
+    return SATELLITE, problem
+
+
+def driverlog(size: int, seed: int = 0) -> tuple[str, str]:
+    """A ring road of ``size`` // 2 + 3 towns with footpaths, ``size`` // 4 + 1 trucks and drivers,
+    ``size`` // 2 + 1 packages to deliver, and drivers to bring home."""
+    rng = random.Random(seed * 1000 + size)
+    towns = [f"s{i}" for i in range(size // 2 + 3)]
+    trucks = [f"truck{i}" for i in range(size // 4 + 1)]
+    drivers = [f"driver{i}" for i in range(size // 4 + 1)]
+    packages = [f"pkg{i}" for i in range(size // 2 + 1)]
+    init = []
+    n = len(towns)
+    for k in range(n):
+        a, b = towns[k], towns[(k + 1) % n]
+        t = rng.randint(5, 30)
+        init += [f"(link {a} {b})", f"(link {b} {a})", f"(= (time_to_drive {a} {b}) {t})", f"(= (time_to_drive {b} {a}) {t})"]
+        w = rng.randint(20, 80)
+        init += [f"(path {a} {b})", f"(path {b} {a})", f"(= (time_to_walk {a} {b}) {w})", f"(= (time_to_walk {b} {a}) {w})"]
+    for t in trucks:
+        init += [f"(at {t} {rng.choice(towns)})", f"(empty {t})"]
+    for d in drivers:
+        init.append(f"(at {d} {rng.choice(towns)})")
+    for p in packages:
+        init.append(f"(at {p} {rng.choice(towns)})")
+    goal = [f"(at {p} {rng.choice(towns)})" for p in packages] + [f"(at {drivers[0]} {rng.choice(towns)})"]
+    objs = (f"{' '.join(towns)} - location {' '.join(trucks)} - truck {' '.join(drivers)} - driver "
+            f"{' '.join(packages)} - package")
+    problem = (f"(define (problem dlog-{size}-{seed}) (:domain driverlog-time)\n  (:objects {objs})\n"
+               f"  (:init {' '.join(init)})\n  (:goal (and {' '.join(goal)})))\n")
+    return DRIVERLOG, problem
+
+
+SUITES = {"blocksworld": blocksworld, "satellite": satellite, "driverlog": driverlog}

@@ -60,6 +60,7 @@ def object_pose(obj: SceneObject, rig: RGBDRig | None, kind: str) -> ObjectPose:
     height = float(size[2]) if size is not None else float(max(top[2], 0.0))
     if kind == "tray" and size is not None and not _pixel_grasp(obj, rig) and obj.position_base_m is not None:
         top[2] = obj.position_base_m[2] - size[2] / 2.0 + TRAY_WALL_M  # the floor, not the rim
+    long_cut, short_cut = obj.footprint_cut
     if obj.footprint_m is not None and obj.footprint_yaw_rad is not None:
         # Perception measured the footprint rectangle and its turn (grounding, or from the mask when the
         # scene came without one: plantorv.perception.footprints); execution reads it.
@@ -74,11 +75,13 @@ def object_pose(obj: SceneObject, rig: RGBDRig | None, kind: str) -> ObjectPose:
         yaw, length, width = 0.0, 0.0, 0.0
     if width > length:  # keep yaw along the longer side
         yaw, length, width = yaw + math.pi / 2, width, length
+        long_cut, short_cut = short_cut, long_cut
     # A rectangle looks the same every 180°, a square every 90°. A near-square one keeps its long side's
     # yaw (folding it by 90° would turn its outline, which clearance checks and tray cells rely on);
     # choose_grasp still tries both pairs of faces, the smaller wrist turn first.
     period = math.pi / 2 if abs(length - width) < 1e-6 else math.pi
-    return ObjectPose(obj.id, kind, (float(top[0]), float(top[1]), float(top[2])), wrap_yaw(yaw, period), width, length, height)
+    return ObjectPose(obj.id, kind, (float(top[0]), float(top[1]), float(top[2])), wrap_yaw(yaw, period), width, length,
+                      height, width_cut=short_cut, length_cut=long_cut)
 
 
 def grip_width(pose: ObjectPose) -> tuple[float, float]:

@@ -43,6 +43,10 @@ class ObjectPose:
     width_m: float  # extent across the fingers (the minor axis)
     length_m: float  # extent along the major axis
     height_m: float
+    # An extent an occluder cut short (perception's footprint_cut): the object may reach further there,
+    # so no grasp closes across it.
+    width_cut: bool = False
+    length_cut: bool = False
 
     @property
     def xy(self) -> tuple[float, float]:
@@ -183,8 +187,13 @@ def find_grasp(me: ObjectPose, poses: Iterable[ObjectPose], tip_z: float, exclud
 def _find_grasp_at(me: ObjectPose, poses: Iterable[ObjectPose], tip_z: float, exclude: Sequence[str] = ()
                    ) -> tuple[Grasp | None, list[Obstacle]]:
     yaws = [(me.yaw_rad, me.width_m, me.length_m)]
-    if yaw_period(me.length_m, me.width_m) < math.pi:  # near-square: the other two faces too, least wrist turn first
-        yaws.append((wrap_yaw(me.yaw_rad + math.pi / 2, math.pi), me.length_m, me.width_m))
+    turned = (wrap_yaw(me.yaw_rad + math.pi / 2, math.pi), me.length_m, me.width_m)
+    if me.width_cut != me.length_cut and (me.length_cut or openings(me.length_m)):
+        # Never close across an extent an occluder cut short (unless the other is too wide for the stroke:
+        # then across the cut width as before, the only grasp there is).
+        yaws = [turned] if me.width_cut else yaws
+    elif yaw_period(me.length_m, me.width_m) < math.pi:  # near-square: the other two faces too, least wrist turn first
+        yaws.append(turned)
         yaws.sort(key=lambda ya: abs(ya[0]))
     obs = obstacles(poses, {me.scene_id, *exclude}, me.xy, GRIPPER_MAX_WIDTH_M)
     hits: list[Obstacle] = []

@@ -71,6 +71,9 @@ class SceneObject(Frozen):
     # Yaw (rotation about base z, radians) of the footprint rectangle's long side, when the rig knows
     # T_base_camera: the object's orientation for the gripper, measured on its points, not its silhouette.
     footprint_yaw_rad: float | None = None
+    # Whether the footprint's (long, short) extent was cut short by a taller object in front of it: the
+    # object may reach further on that side than measured, so the fingers never close across it.
+    footprint_cut: tuple[bool, bool] = (False, False)
     grasp_px: Vec2 | None = None  # centre of the top surface (tray: of its floor)
     grasp_depth_mm: float | None = None
     confidence: float = Field(default=1.0, ge=0.0, le=1.0)

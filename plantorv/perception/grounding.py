@@ -50,6 +50,7 @@ from plantorv.perception.geometry import (
     rect_polygon,
     to_plane_frame,
 )
+from plantorv.perception.occlusion import footprint_cuts
 from plantorv.perception.registration import ray_grid
 
 DEPTH_METHODS = ("mask-median", "bbox-center")
@@ -81,6 +82,7 @@ class Grounded:
     grasp_depth_mm: float | None = None
     measure: Measure | None = None
     bottom_m: float | None = None
+    footprint_cut: tuple[bool, bool] = (False, False)  # (long, short) extent hidden by an occluder
 
 
 def mask_bbox(mask: np.ndarray) -> tuple[int, int, int, int]:
@@ -153,7 +155,10 @@ def ground(ctx: FrameContext, segments: list[Segment], depth_method: str = "mask
     if plane is None:
         return [g for g, _ in first]
     first = _extend_supports(ctx, first, plane)
-    return [_finish(g, seg, first, plane, rig.color, rig.T_base_camera) for g, seg in first]
+    heights = ctx.points_camera @ np.asarray(plane.normal, dtype=np.float32) + np.float32(plane.d)
+    cuts = footprint_cuts([(g.measure, seg) for g, seg in first], ctx.depth_m, heights)
+    return [replace(_finish(g, seg, first, plane, rig.color, rig.T_base_camera), footprint_cut=cut)
+            for (g, seg), cut in zip(first, cuts, strict=True)]
 
 
 def _rests_on(o: Measure, g: Measure, g_reach: np.ndarray) -> bool:

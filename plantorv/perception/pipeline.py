@@ -170,6 +170,7 @@ def _scene_object(i: int, seg: Segment, ann: Annotation, g: Grounded) -> SceneOb
         size_m=g.size_m,
         footprint_m=g.footprint_m,
         footprint_yaw_rad=g.footprint_yaw_rad,
+        footprint_cut=g.footprint_cut,
         grasp_px=g.grasp_px,
         grasp_depth_mm=g.grasp_depth_mm,
         confidence=float(min(1.0, max(0.0, min(g.confidence, ann.confidence) if ann.confidence is not None else g.confidence))),

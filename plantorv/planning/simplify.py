@@ -1,4 +1,4 @@
-"""Drop round trips from an engine's plan: an object picked up and put back where it was.
+"""Drop round trips and detours from an engine's plan.
 
 Satisficing engines (LPG above all) sometimes pick an object and put it straight back into the same
 tray, onto the same support or onto the table again, which on a robot is two wasted motions. A round
@@ -7,6 +7,13 @@ X had before the pick (or a single move whose source and target are the same). E
 removed only if the time-triggered validator still accepts the plan (the later actions are first tried
 moved earlier by the freed time, then left where they are), so the result is as valid as the input.
 Plans without round trips cost nothing extra.
+
+A detour is an object set down somewhere only to be picked up again later by the same arm (LPG's local
+search wanders: a red block put in the pink tray, onto a pink block, into the yellow tray, and only then
+into the red tray). Where an arm's pick of X, its place of X and a later pick of X follow each other,
+the first two go and the first pick takes the later pick's place in time; the candidate is kept only
+if the validator accepts it (the intermediate stop may have been needed: to free a spot, to clear a
+block). Each pass removes one detour, earliest first.
 """
 
 from __future__ import annotations
@@ -55,6 +62,59 @@ def round_trips(problem: Any, actions: list[RawAction]) -> list[tuple[int, ...]]
                         and _where(ground[j]["end_add"], obj) == before:
                     out.append((i, j))
     return sorted(out, key=lambda g: (Fraction(actions[g[0]][0]), g))
+
+
+def _arm_sequences(problem: Any, actions: list[RawAction]) -> list[list[int]]:
+    arm_type = next((t for t in problem.user_types if t.name == "arm"), None)
+    arms = {o.name for o in problem.all_objects if o.type == arm_type}
+    by_arm: dict[str, list[int]] = {}
+    for i, (_, _, params, _) in enumerate(actions):
+        arm = next((p for p in params if p in arms), None)
+        if arm is not None:
+            by_arm.setdefault(arm, []).append(i)
+    return [sorted(seq, key=lambda i: (Fraction(actions[i][0]), i)) for seq in by_arm.values()]
+
+
+def detours(problem: Any, actions: list[RawAction]) -> list[tuple[int, int, int]]:
+    """(first pick, its place, the later pick) of one object by one arm, with nothing of that object
+    between them; earliest first. Only separate pick and place actions (a combined move has none)."""
+    steps = {i: convert.steps_for(a[1], a[2]) for i, a in enumerate(actions)}
+    out: list[tuple[int, int, int]] = []
+    for seq in _arm_sequences(problem, actions):
+        last: dict[str, tuple[int, int]] = {}  # object → (its pick, the place after it)
+        for k, i in enumerate(seq):
+            kinds = [st.kind for st in steps[i]]
+            if kinds != ["pick"] or k + 1 >= len(seq):
+                continue
+            obj = steps[i][0].object
+            j = seq[k + 1]
+            if obj in last:
+                out.append((*last[obj], i))
+            if [st.kind for st in steps[j]] == ["place"] and steps[j][0].object == obj:
+                last[obj] = (i, j)
+            else:
+                last.pop(obj, None)
+    return sorted(out, key=lambda g: (Fraction(actions[g[0]][0]), g))
+
+
+def _skip_detour(actions: list[RawAction], group: tuple[int, int, int]) -> list[RawAction]:
+    first, _, later = group
+    moved = (actions[later][0], actions[first][1], actions[first][2], actions[first][3])
+    return [moved if i == later else a for i, a in enumerate(actions) if i not in group[:2]]
+
+
+def drop_detours(problem: Any, actions: list[RawAction]) -> list[RawAction]:
+    """``actions`` (already valid) without the detours the validator lets go."""
+    current = list(actions)
+    for _ in range(MAX_PASSES):
+        for group in detours(problem, current):
+            trial = _skip_detour(current, group)
+            if _valid(problem, trial):
+                current = trial
+                break
+        else:
+            return current
+    return current
 
 
 def _valid(problem: Any, actions: list[RawAction]) -> bool:

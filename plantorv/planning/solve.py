@@ -18,7 +18,7 @@ from plantorv.planning.names import names_of
 from plantorv.planning.partial_order import derive_orderings
 from plantorv.planning.problem import build_problem
 from plantorv.planning.separation import EPSILON_S, separate
-from plantorv.planning.simplify import drop_round_trips
+from plantorv.planning.simplify import drop_detours, drop_round_trips
 from plantorv.planning.task import Task, build_task
 
 log = get_logger("planning")
@@ -141,9 +141,10 @@ def plan_goal(
             log.warning("%s", exc)
             rejected.append(str(exc))
             return False
-        kept = drop_round_trips(problem, outcome.actions)
+        kept = drop_round_trips(problem, drop_detours(problem, drop_round_trips(problem, outcome.actions)))
         if len(kept) < len(outcome.actions):
-            log.info("dropped %d actions of round trips from the %s plan", len(outcome.actions) - len(kept), outcome.engine)
+            log.info("dropped %d actions of round trips and detours from the %s plan",
+                     len(outcome.actions) - len(kept), outcome.engine)
             up_plan = convert.to_up_plan(problem, kept)
         accepted["plan"] = _separated(problem, kept, up_plan, outcome.engine)
         return True

@@ -162,3 +162,34 @@ def test_round_trips_are_dropped_only_when_the_plan_stays_valid(monkeypatch: pyt
     assert simplify.round_trips(problem, base) == []
     monkeypatch.setattr(simplify, "_valid", lambda problem, actions: False)
     assert simplify.drop_round_trips(problem, base + trip) == base + trip  # never returns an unchecked plan
+
+
+def test_detours_are_dropped_only_when_the_plan_stays_valid(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Varied soak seed 5083: LPG's tabletop plan took a red block through the pink tray, onto two blocks and
+    the yellow tray before the red tray (30 actions for 14 needed); each stop is a motion and a chance to slip."""
+    from plantorv.planning import simplify
+    from plantorv.planning.engines import RawAction, race
+
+    state = _trays_state()
+    _, _, problem = prepare(state, parse_instruction("put the red block in the red tray", state))
+    winner, _ = race(problem, ["tamer"], 20.0, lambda o: True)
+    base = list(winner.actions)
+    pick = next(a for a in base if a[1] == "pick_from_table")
+    put = next(a for a in base if a[1] == "put_in_tray")
+    # the same block first set down on the table elsewhere, then picked up again for the red tray
+    eps = Fraction(1, 100)
+    t1 = Fraction(pick[0]) + Fraction(pick[3]) + eps
+    t2 = t1 + Fraction(pick[3]) + eps
+    t3 = t2 + Fraction(pick[3]) + eps
+    wander: list[RawAction] = [pick, (str(t1), "put_down", pick[2], pick[3]), (str(t2), "pick_from_table", pick[2], pick[3]),
+                               (str(t3), put[1], put[2], put[3])]
+    others = [a for a in base if a not in (pick, put)]
+    plan = others + wander
+    assert simplify._valid(problem, plan)
+    assert simplify.detours(problem, plan) == [(len(others), len(others) + 1, len(others) + 2)]
+    kept = simplify.drop_detours(problem, plan)
+    assert len(kept) == len(plan) - 2 and simplify._valid(problem, kept)
+    assert [a[1] for a in kept if a[2][1:2] == ("red_block",)] == ["pick_from_table", "put_in_tray"]
+    assert simplify.detours(problem, base) == []
+    monkeypatch.setattr(simplify, "_valid", lambda problem, actions: False)
+    assert simplify.drop_detours(problem, plan) == plan  # never returns an unchecked plan

@@ -199,6 +199,25 @@ def _end_to_end(n: int, repeat: int) -> Row:
                f"median of {repeat}; CPU {oc:.2f} s vs {pc:.2f} s ({oc / pc:.2f}x); target ≤ 1.3x")
 
 
+def _two_arms(n: int, cap: float) -> Row:
+    """Makespan with two arms against one, tray sorting N objects (the auto planner, moves re-assigned)."""
+    st, g = tray_task(n)
+    t0 = time.perf_counter()
+    try:
+        two = plan_goal(st, g, planner="auto", timeout_s=cap * 4, arms=2)
+        secs = time.perf_counter() - t0
+        one = plan_goal(st, g, planner="auto", timeout_s=cap * 4, arms=1)
+    except PlanningError as exc:
+        return Row(GROUP, f"two arms: tray sorting N={n}", None, note=f"failed: {exc}"[:120])
+    by_tray: dict[str, float] = {}
+    for a in one.actions:
+        by_tray[a.parameters[-1]] = by_tray.get(a.parameters[-1], 0.0) + a.duration
+    return Row(GROUP, f"two arms: tray sorting N={n} (makespan, auto, moves re-assigned)", secs, "", None,
+               f"2 arms {two.makespan:.1f} s vs 1 arm {one.makespan:.1f} s = {two.makespan / one.makespan:.2f}x "
+               f"(target ≤ 0.6x; a whole move locks its tray: the busier tray alone takes "
+               f"{max(by_tray.values()) / one.makespan:.2f}x)")
+
+
 def run(quick: bool = False) -> list[Row]:
     os.environ.setdefault("PYTHONWARNINGS", "ignore")
     cap = 5.0 if quick else 30.0
@@ -214,4 +233,5 @@ def run(quick: bool = False) -> list[Row]:
                             quality=True)
     rows += tower_rows
     rows.append(_end_to_end(10 if quick else 20, 1 if quick else 5))
+    rows += [_two_arms(n, cap) for n in ([8, 20] if quick else [8, 20, 50])]
     return rows

@@ -17,6 +17,7 @@ from plantorv.planning.domains import DOMAINS, choose_domain, domain_text
 from plantorv.planning.names import names_of
 from plantorv.planning.partial_order import derive_orderings
 from plantorv.planning.problem import build_problem
+from plantorv.planning.reassign import reassign
 from plantorv.planning.separation import EPSILON_S, separate
 from plantorv.planning.simplify import drop_detours, drop_round_trips
 from plantorv.planning.task import Task, build_task
@@ -142,9 +143,9 @@ def plan_goal(
             rejected.append(str(exc))
             return False
         kept = drop_round_trips(problem, drop_detours(problem, drop_round_trips(problem, outcome.actions)))
-        if len(kept) < len(outcome.actions):
-            log.info("dropped %d actions of round trips and detours from the %s plan",
-                     len(outcome.actions) - len(kept), outcome.engine)
+        kept = reassign(problem, kept)  # several arms: who does each move, and when
+        if kept != outcome.actions:
+            log.info("%s plan simplified and re-scheduled: %d -> %d actions", outcome.engine, len(outcome.actions), len(kept))
             up_plan = convert.to_up_plan(problem, kept)
         accepted["plan"] = _separated(problem, kept, up_plan, outcome.engine)
         return True

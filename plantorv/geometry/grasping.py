@@ -44,7 +44,7 @@ class ObjectPose:
     length_m: float  # extent along the major axis
     height_m: float
     # An extent an occluder cut short (perception's footprint_cut): the object may reach further there,
-    # so no grasp closes across it.
+    # so a grasp closes across it only when no other is clear.
     width_cut: bool = False
     length_cut: bool = False
 
@@ -188,10 +188,10 @@ def _find_grasp_at(me: ObjectPose, poses: Iterable[ObjectPose], tip_z: float, ex
                    ) -> tuple[Grasp | None, list[Obstacle]]:
     yaws = [(me.yaw_rad, me.width_m, me.length_m)]
     turned = (wrap_yaw(me.yaw_rad + math.pi / 2, math.pi), me.length_m, me.width_m)
-    if me.width_cut != me.length_cut and (me.length_cut or openings(me.length_m)):
-        # Never close across an extent an occluder cut short (unless the other is too wide for the stroke:
-        # then across the cut width as before, the only grasp there is).
-        yaws = [turned] if me.width_cut else yaws
+    if me.width_cut != me.length_cut:
+        # Across an extent an occluder may have cut short only when nothing else is clear: the faces across
+        # the other one first (a flag can be wrong; an object hemmed on those faces keeps its old grasp).
+        yaws = [turned, *yaws] if me.width_cut else [*yaws, turned]
     elif yaw_period(me.length_m, me.width_m) < math.pi:  # near-square: the other two faces too, least wrist turn first
         yaws.append(turned)
         yaws.sort(key=lambda ya: abs(ya[0]))
@@ -201,7 +201,10 @@ def _find_grasp_at(me: ObjectPose, poses: Iterable[ObjectPose], tip_z: float, ex
     for yaw, across, along in yaws:
         shifts = [0.0] if me.kind == "cylinder" else grasp_shifts(along)
         tries += [(abs(sh), yaw, across, sh) for sh in shifts]
-    tries.sort(key=lambda t: t[0])  # stable: the yaw order holds within one shift
+    if me.width_cut != me.length_cut:  # every slide of the preferred faces before the other pair
+        tries.sort(key=lambda t: (t[1] != yaws[0][0], t[0]))
+    else:
+        tries.sort(key=lambda t: t[0])  # stable: the yaw order holds within one shift
     for _, yaw, across, shift in tries:
         x, y = along_tool_x(*me.xy, yaw, shift)
         for opening in openings(across):

@@ -5,7 +5,9 @@ bound for each tray are put down one after another by execution's own tray searc
 (:func:`plantorv.geometry.placing.tray_search`: the same candidate cells, clearances and tool yaws),
 largest first, among the tray's walls, what stays in it and every neighbour near its rim. What does not
 fit is refused up front, naming the tray and how many it holds ("the blue tray holds 3 of these 4
-objects"), instead of failing at the last place with "no free spot".
+objects"), instead of failing at the last place with "no free spot". An object with another on it is
+partly out of sight (its measured footprint is at least the upper one's): it is taken to fit, and
+checked again once a photo shows it uncovered.
 
 What stays: every object in the tray that the goal does not send elsewhere, except, in a tray that
 starts full, the graspable ones the goal says nothing of (planning sets those aside on the table to make
@@ -84,8 +86,12 @@ def check_capacity(scene: Scene, state: SymbolicState, goal: Sequence[Atom]) -> 
             bound.setdefault(a.args[1], []).append(a.args[0])
     placed_by_goal = {a.args[0] for a in goal if a.predicate in ("in", "on", "on_table", "at_region")}
     aside: list[Atom] = []
+    # An object that carries another is partly out of sight: its footprint is the one above it at least,
+    # and may be far smaller. It is taken to fit until it is seen (the loop re-checks after each photo).
+    carrying = {a.args[1] for a in state.atoms if a.predicate == "on"}
     for tray_sym, entering in sorted(bound.items()):
         tray = scene_of[tray_sym]
+        hidden = {s for s in entering if s in carrying}
         inside = [a.args[0] for a in state.atoms if a.predicate == "in" and a.args[1] == tray_sym]
         # Everything in it that the goal does not send elsewhere stays, except that planning sets aside
         # the graspable ones the goal says nothing of when the tray starts full (no room(T)).
@@ -102,13 +108,14 @@ def check_capacity(scene: Scene, state: SymbolicState, goal: Sequence[Atom]) -> 
             near = _near(scene, tray, {scene_of[s].id for s in entering} | {tray.id}
                          | {scene_of[s].id for s in inside if s not in kept})
             obstacles = [(scene_of[s], by_sym[s].type) for s in kept if s in scene_of] + near
-            got = fits(tray, [scene_of[s] for s in entering], obstacles)
-            if got is None or len(got) >= len(entering) or len(left_out) == len(movable):
+            got = fits(tray, [scene_of[s] for s in entering if s not in hidden], obstacles)
+            if got is None or len(got) + len(hidden) >= len(entering) or len(left_out) == len(movable):
                 break
             left_out.append(movable[len(left_out)])
-        if got is None or len(got) >= len(entering):
+        if got is None or len(got) + len(hidden) >= len(entering):
             aside += [Atom(predicate="on_table", args=(s,)) for s in left_out]
             continue
+        got += [scene_of[s] for s in hidden]
         left = sorted(s for s in entering if scene_of[s] not in got)
         raise GoalError(
             f"the {by_sym[tray_sym].tag or tray_sym} holds {len(got)} of these {len(entering)} objects "

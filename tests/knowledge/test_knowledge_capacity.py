@@ -26,11 +26,15 @@ def _turned_tray(oid: str, color: str, xy: tuple[float, float]) -> dict[str, Any
     return t
 
 
-def _scene(n_blocks: int, inside: int = 0) -> Any:
+def _scene_dicts(n_blocks: int, inside: int = 0) -> list[dict[str, Any]]:
     objs = [_turned_tray("t", "red", (0.30, 0.20)), tray("u", "blue", (0.30, -0.22))]
     objs += [block(f"b{i}", "green", (0.15 + 0.07 * (i % 3), -0.02 + 0.08 * (i // 3)), size=CUBE) for i in range(n_blocks)]
     objs += [block(f"i{i}", "white", (0.27 + 0.06 * i, 0.20), bottom=0.005, size=CUBE) for i in range(inside)]
-    return scene_from_dict(scene(objs))
+    return objs
+
+
+def _scene(n_blocks: int, inside: int = 0) -> Any:
+    return scene_from_dict(scene(_scene_dicts(n_blocks, inside)))
 
 
 def test_more_than_the_floor_holds_is_refused_with_the_count() -> None:
@@ -116,3 +120,17 @@ def test_the_cli_refuses_an_overfull_tray_in_one_line(tmp_path: Any, cli: Any) -
     assert_error_line(r, "red tray holds 2 of these 4 objects")
     assert not (tmp_path / "pddl").exists()
     assert json.loads(path.read_text())["objects"]  # the input is left as it was
+
+
+def test_an_object_with_another_on_it_is_taken_to_fit_until_it_is_seen() -> None:
+    """Varied soak seed 5183: a 32 mm brown block under a 42 mm one measured 48 x 45 mm (a support's footprint
+    is at least what it carries), and three brown blocks 'did not fit' a tray that holds them."""
+    sc = _scene(3)
+    state = build_state(sc)
+    with pytest.raises(GoalError, match="holds 2 of these 3 objects"):
+        check_capacity(sc, state, parse_instruction("put the green blocks in the red tray", state).atoms)
+    top = block("w", "white", (0.15 + 0.07 * 2, -0.02), bottom=CUBE[2], size=CUBE)
+    sc2 = scene_from_dict(scene([*_scene_dicts(3), top]))
+    state2 = build_state(sc2)
+    assert any(a.predicate == "on" and a.args[0] == "white_block" for a in state2.atoms)
+    assert check_capacity(sc2, state2, parse_instruction("put the green blocks in the red tray", state2).atoms) == []

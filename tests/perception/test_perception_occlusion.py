@@ -44,7 +44,7 @@ def _pose(width_cut: bool = False, length_cut: bool = False, width: float = 0.01
     return ObjectPose("p", "block", (0.22, -0.20, 0.034), 0.5, width, length, 0.034, width_cut=width_cut, length_cut=length_cut)
 
 
-def test_the_fingers_never_close_across_a_cut_extent() -> None:
+def test_the_fingers_close_across_a_cut_extent_only_when_nothing_else_is_clear() -> None:
     plain, _ = find_grasp(_pose(), [], 0.02)
     assert plain is not None and plain.across_m == pytest.approx(0.019)  # across the narrow side, as usual
     cut, _ = find_grasp(_pose(width_cut=True), [], 0.02)
@@ -54,6 +54,12 @@ def test_the_fingers_never_close_across_a_cut_extent() -> None:
     sq = _pose(length_cut=True, width=0.040, length=0.042)
     grasps = find_grasp(sq, [], 0.02)[0]
     assert grasps is not None and grasps.across_m == pytest.approx(0.040)
+    # Varied soak seed 5147: a flag can be wrong. With a neighbour against both short faces, the only clear
+    # grasp is across the cut extent, and it is still found (the block was hemmed otherwise).
+    wall = [ObjectPose(n, "block", (0.22 + k * 0.045 * math.cos(0.5), -0.20 + k * 0.045 * math.sin(0.5), 0.04), 0.5,
+                       0.03, 0.03, 0.04) for n, k in (("w1", 1), ("w2", -1))]
+    hemmed, _ = find_grasp(_pose(width_cut=True), wall, 0.02)
+    assert hemmed is not None and hemmed.across_m == pytest.approx(0.019)
 
 
 def test_a_cut_width_whose_length_the_stroke_cannot_take_is_still_gripped_across_the_width() -> None:

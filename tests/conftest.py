@@ -73,6 +73,6 @@ def _table_cache(tmp_path_factory: pytest.TempPathFactory) -> None:
     """Per-rig tables go to a folder of the test session, not the user's ~/.cache (still exercised)."""
     import os
 
-    from plantorv.perception.tablecache import ENV
+    from plantorv.io.tablecache import ENV
 
     os.environ.setdefault(ENV, str(tmp_path_factory.mktemp("tables")))

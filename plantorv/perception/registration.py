@@ -26,10 +26,10 @@ from functools import lru_cache
 import numpy as np
 
 from plantorv.errors import InputError
+from plantorv.io.tablecache import cached_arrays
 from plantorv.model.camera import CameraIntrinsics
 from plantorv.model.frame import RGBDFrame
 from plantorv.model.rig import RGBDRig
-from plantorv.perception.tablecache import cached_arrays
 
 # Footprints slightly larger than the nominal pixel spacing close the cracks left by rounding.
 FOOTPRINT_MARGIN = 1.1
@@ -49,7 +49,7 @@ class RayGrid:
 
 @lru_cache(maxsize=8)
 def ray_grid(camera: CameraIntrinsics) -> RayGrid:
-    """Cached per camera, in memory and on disk (:mod:`plantorv.perception.tablecache`): the undistortion
+    """Cached per camera, in memory and on disk (:mod:`plantorv.io.tablecache`): the undistortion
     of a full grid is the expensive part of registration."""
     rays = cached_arrays("raygrid", camera.model_dump_json(), ("x", "y"), (camera.height, camera.width),
                          lambda: _undistorted_rays(camera))

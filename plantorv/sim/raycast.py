@@ -14,6 +14,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from plantorv.io.tablecache import cached_arrays
 from plantorv.model.camera import CameraIntrinsics
 from plantorv.model.transform import Transform
 from plantorv.sim import geometry as g
@@ -23,9 +24,15 @@ _T_MIN = 1e-4  # metres: ignore hits this close to the optical centre
 
 @lru_cache(maxsize=8)
 def camera_rays(cam: CameraIntrinsics) -> np.ndarray:
-    """(H, W, 3) camera-frame ray directions (x, y, 1); NaN where the lens model has no valid inverse."""
-    xy = cam.pixel_to_normalized(cam.pixel_grid())
-    rays = np.concatenate([xy, np.ones((xy.shape[0], 1))], axis=1).reshape(cam.height, cam.width, 3)
+    """(H, W, 3) camera-frame ray directions (x, y, 1); NaN where the lens model has no valid inverse.
+    Kept on disk per camera too (:mod:`plantorv.io.tablecache`, at full precision: renders do not change)."""
+
+    def compute() -> dict[str, np.ndarray]:
+        xy = cam.pixel_to_normalized(cam.pixel_grid()).reshape(cam.height, cam.width, 2)
+        return {"x": np.ascontiguousarray(xy[..., 0]), "y": np.ascontiguousarray(xy[..., 1])}
+
+    t = cached_arrays("simrays", cam.model_dump_json(), ("x", "y"), (cam.height, cam.width), compute)
+    rays = np.stack([t["x"], t["y"], np.ones((cam.height, cam.width))], axis=-1).astype(np.float64)
     rays[~np.isfinite(rays).all(axis=2)] = np.nan
     rays.setflags(write=False)
     return rays

@@ -1,4 +1,4 @@
-"""Per-rig tables on disk (perception.tablecache): computed once, read by a new process, never stale,
+"""Per-rig tables on disk (io.tablecache): computed once, read by a new process, never stale,
 and never an error when the folder is unusable."""
 
 from __future__ import annotations
@@ -8,8 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from plantorv.io import tablecache
 from plantorv.model.camera import CameraIntrinsics
-from plantorv.perception import registration, tablecache
+from plantorv.perception import registration
 from plantorv.sim.rig import default_rig
 
 

@@ -1,7 +1,8 @@
 """Per-rig tables kept on disk, so that a new process does not pay for them again.
 
 The undistorted ray of every pixel of a 1920×1080 camera costs ~0.4 s to compute (a fixed-point inversion
-of the lens model over two million pixels) and is the same for every frame of that camera. It is kept in
+of the lens model over two million pixels) and is the same for every frame of that camera (perception's
+registration and deprojection, the simulator's ray caster). It is kept in
 memory for the process (``functools.lru_cache`` where it is computed) and here, in a small file per table,
 named by a hash of everything it depends on: a changed calibration is a new name, never a stale table.
 
@@ -22,7 +23,7 @@ import numpy as np
 
 from plantorv.logs import get_logger
 
-log = get_logger("perception")
+log = get_logger("io")
 
 ENV = "PLANTORV_TABLE_CACHE"
 VERSION = "1"  # bump when the way a table is computed changes

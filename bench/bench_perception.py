@@ -10,14 +10,14 @@ of the embedded default against the synthetic ground truth.
   next to both times;
 * accuracy of the embedded default on every sim demo: recall, tag accuracy, grasp pixel / depth error.
 
-The peer environment (kept out of the product's dependencies)::
-
-    python3 -m venv .venv-bench && .venv-bench/bin/pip install open3d   # Open3D 0.20, needs libusb-1.0-0
+The peer environment (kept out of the product's dependencies) is built by ``make bench`` on first use
+(see the Makefile: Open3D 0.20 and the libusb-package wheel for the libusb-1.0 it needs).
 """
 
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -150,14 +150,16 @@ def run(quick: bool) -> list[Row]:
     ours_seg = timeit(geometric, repeat=2 if quick else 3)
     scene = perceive(frame, labels=labels, source=source)
     rec = score(scene, truth).recall
-    peer_s, peer_note = None, "peer not run: .venv-bench with open3d missing"
+    peer_s, peer_note = None, "peer not run: .venv-bench with open3d missing (`make bench` builds it)"
     if PEER_PY.exists():
         with tempfile.TemporaryDirectory() as tmp:
             npz = Path(tmp) / "pts.npz"
             np.savez(npz, points=reg.points_camera)
             out = Path(tmp) / "labels.npy"
+            lib = str(PEER_PY.parent.parent / "lib")  # libusb-1.0 for Open3D (see the Makefile's bench peers)
+            env = {**os.environ, "LD_LIBRARY_PATH": os.pathsep.join(p for p in (lib, os.environ.get("LD_LIBRARY_PATH")) if p)}
             res = subprocess.run([str(PEER_PY), "-c", _PEER_SCRIPT, str(npz), "0", str(out)],
-                                 capture_output=True, text=True, timeout=900)
+                                 capture_output=True, text=True, timeout=900, env=env)
             if res.returncode == 0:
                 info = json.loads(res.stdout.strip().splitlines()[-1])
                 peer_s = float(info["time_s"])

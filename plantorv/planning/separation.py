@@ -108,3 +108,25 @@ def min_separation(problem: Any, actions: list[RawAction]) -> Fraction | None:
 def _decimal(x: Fraction) -> str:
     """A start time as the engines write them: exact for the hundredths ε makes."""
     return str(x.numerator) if x.denominator == 1 else f"{float(x):.6f}".rstrip("0").rstrip(".")
+
+
+def validated_separation(problem: Any, actions: list[RawAction], engine: str, touch: Touch | None = None,
+                         meet: Meet = _disjoint_meet) -> list[RawAction] | None:
+    """``actions`` (valid) with dependent happenings ε apart, validated again: the earliest such schedule
+    first, then one that starts nothing earlier than the engine did; None when neither validates."""
+    from plantorv.errors import PlanningError
+    from plantorv.planning import convert
+
+    for from_zero in (True, False):
+        spaced = separate(problem, actions, from_zero=from_zero, touch=touch, meet=meet)
+        if spaced is None:
+            continue
+        try:
+            convert.validate(problem, convert.to_up_plan(problem, spaced), engine)
+        except PlanningError as exc:
+            log.info("ε-separated schedule rejected: %s", exc)
+            continue
+        return spaced
+    log.warning("the %s plan keeps happenings closer than %s s (PDDL 2.1 validators may reject it)", engine,
+                float(EPSILON_S))
+    return None

@@ -34,8 +34,7 @@ def _where(atoms: tuple[Atom, ...], obj: str) -> frozenset[Atom]:
     return frozenset(a for a in atoms if a.predicate in _LOCATION and a.args and a.args[0] == obj)
 
 
-def round_trips(problem: Any, actions: list[RawAction]) -> list[tuple[int, ...]]:
-    """Index groups (one or two actions) that leave their object where it was; earliest first."""
+def _arm_sequences(problem: Any, actions: list[RawAction]) -> list[list[int]]:
     arm_type = next((t for t in problem.user_types if t.name == "arm"), None)
     arms = {o.name for o in problem.all_objects if o.type == arm_type}
     by_arm: dict[str, list[int]] = {}
@@ -43,11 +42,15 @@ def round_trips(problem: Any, actions: list[RawAction]) -> list[tuple[int, ...]]
         arm = next((p for p in params if p in arms), None)
         if arm is not None:
             by_arm.setdefault(arm, []).append(i)
+    return [sorted(seq, key=lambda i: (Fraction(actions[i][0]), i)) for seq in by_arm.values()]
+
+
+def round_trips(problem: Any, actions: list[RawAction]) -> list[tuple[int, ...]]:
+    """Index groups (one or two actions) that leave their object where it was; earliest first."""
     ground = {i: convert.ground(problem.action(a[1]), a[2]) for i, a in enumerate(actions)}
     steps = {i: convert.steps_for(a[1], a[2]) for i, a in enumerate(actions)}
     out: list[tuple[int, ...]] = []
-    for seq in by_arm.values():
-        seq.sort(key=lambda i: (Fraction(actions[i][0]), i))
+    for seq in _arm_sequences(problem, actions):
         for k, i in enumerate(seq):
             kinds = [s.kind for s in steps[i]]
             if not steps[i]:
@@ -62,17 +65,6 @@ def round_trips(problem: Any, actions: list[RawAction]) -> list[tuple[int, ...]]
                         and _where(ground[j]["end_add"], obj) == before:
                     out.append((i, j))
     return sorted(out, key=lambda g: (Fraction(actions[g[0]][0]), g))
-
-
-def _arm_sequences(problem: Any, actions: list[RawAction]) -> list[list[int]]:
-    arm_type = next((t for t in problem.user_types if t.name == "arm"), None)
-    arms = {o.name for o in problem.all_objects if o.type == arm_type}
-    by_arm: dict[str, list[int]] = {}
-    for i, (_, _, params, _) in enumerate(actions):
-        arm = next((p for p in params if p in arms), None)
-        if arm is not None:
-            by_arm.setdefault(arm, []).append(i)
-    return [sorted(seq, key=lambda i: (Fraction(actions[i][0]), i)) for seq in by_arm.values()]
 
 
 def detours(problem: Any, actions: list[RawAction]) -> list[tuple[int, int, int]]:

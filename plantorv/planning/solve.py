@@ -18,7 +18,7 @@ from plantorv.planning.names import names_of
 from plantorv.planning.partial_order import derive_orderings
 from plantorv.planning.problem import build_problem
 from plantorv.planning.reassign import reassign
-from plantorv.planning.separation import EPSILON_S, separate
+from plantorv.planning.separation import validated_separation
 from plantorv.planning.simplify import drop_detours, drop_round_trips
 from plantorv.planning.task import Task, build_task
 
@@ -161,22 +161,9 @@ def plan_goal(
 
 
 def _separated(problem: Any, actions: list[engines.RawAction], up_plan: Any, engine: str) -> Any:
-    """The plan with dependent happenings ε apart (:mod:`separation`), validated again; the earliest such
-    schedule first, then one that starts nothing earlier than the engine did; else the engine's plan."""
-    for from_zero in (True, False):
-        spaced = separate(problem, actions, from_zero=from_zero)
-        if spaced is None:
-            continue
-        try:
-            candidate = convert.to_up_plan(problem, spaced)
-            convert.validate(problem, candidate, engine)
-        except PlanningError as exc:
-            log.info("ε-separated schedule rejected: %s", exc)
-            continue
-        return candidate
-    log.warning("the %s plan keeps happenings closer than %s s (PDDL 2.1 validators may reject it)", engine,
-                float(EPSILON_S))
-    return up_plan
+    """The plan with dependent happenings ε apart (:mod:`separation`); else the engine's plan."""
+    spaced = validated_separation(problem, actions, engine)
+    return up_plan if spaced is None else convert.to_up_plan(problem, spaced)
 
 
 def _failure(

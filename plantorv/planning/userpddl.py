@@ -24,7 +24,7 @@ from plantorv.logs import get_logger
 from plantorv.model.plan import Plan, PlanAction
 from plantorv.planning import engines
 from plantorv.planning.either import compile_either
-from plantorv.planning.separation import EPSILON_S, Touch, separate
+from plantorv.planning.separation import Touch, validated_separation
 
 log = get_logger("planning")
 
@@ -199,21 +199,8 @@ def solve(user: UserProblem, planner: str = "auto", timeout_s: float = 60.0) -> 
 
 
 def _separated(problem: Any, actions: list[engines.RawAction], engine: str) -> list[engines.RawAction]:
-    from plantorv.planning import convert
-
-    for from_zero in (True, False):
-        spaced = separate(problem, actions, from_zero=from_zero, touch=_touch_fn(problem), meet=_meet)
-        if spaced is None:
-            continue
-        try:
-            convert.validate(problem, convert.to_up_plan(problem, spaced), engine)
-        except PlanningError as exc:
-            log.info("ε-separated schedule rejected: %s", exc)
-            continue
-        return spaced
-    log.warning("the %s plan keeps happenings closer than %s s (PDDL 2.1 validators may reject it)", engine,
-                float(EPSILON_S))
-    return actions
+    spaced = validated_separation(problem, actions, engine, touch=_touch_fn(problem), meet=_meet)
+    return actions if spaced is None else spaced
 
 
 def _failure(user: UserProblem, winner: engines.EngineOutcome, outcomes: list[engines.EngineOutcome],

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from fractions import Fraction
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -142,16 +143,23 @@ def test_added_arms_are_in_the_plan_state() -> None:
     assert arm2.base_position_m != plan.state.arms[0].base_position_m
 
 
-def test_round_trips_are_dropped_only_when_the_plan_stays_valid(monkeypatch: pytest.MonkeyPatch) -> None:
-    from plantorv.planning import simplify
-    from plantorv.planning.engines import RawAction, race
+def _red_block_plan() -> tuple[Any, list[Any], Any, Any]:
+    """The problem, Tamer's plan for "put the red block in the red tray", its pick and its put."""
+    from plantorv.planning.engines import race
 
     state = _trays_state()
     _, _, problem = prepare(state, parse_instruction("put the red block in the red tray", state))
     winner, _ = race(problem, ["tamer"], 20.0, lambda o: True)
     base = list(winner.actions)
-    pick = next(a for a in base if a[1] == "pick_from_table")
-    put = next(a for a in base if a[1] == "put_in_tray")
+    return (problem, base, next(a for a in base if a[1] == "pick_from_table"),
+            next(a for a in base if a[1] == "put_in_tray"))
+
+
+def test_round_trips_are_dropped_only_when_the_plan_stays_valid(monkeypatch: pytest.MonkeyPatch) -> None:
+    from plantorv.planning import simplify
+    from plantorv.planning.engines import RawAction
+
+    problem, base, pick, put = _red_block_plan()
     end = max(Fraction(s) + Fraction(d) for s, _, _, d in base) + Fraction(1, 100)  # epsilon-separated
     # the red block taken out of the red tray and put straight back, as LPG sometimes does
     trip: list[RawAction] = [(str(end), "pick_from_tray", ("arm1", "red_block", "red_tray"), pick[3]),
@@ -168,14 +176,9 @@ def test_detours_are_dropped_only_when_the_plan_stays_valid(monkeypatch: pytest.
     """Varied soak seed 5083: LPG's tabletop plan took a red block through the pink tray, onto two blocks and
     the yellow tray before the red tray (30 actions for 14 needed); each stop is a motion and a chance to slip."""
     from plantorv.planning import simplify
-    from plantorv.planning.engines import RawAction, race
+    from plantorv.planning.engines import RawAction
 
-    state = _trays_state()
-    _, _, problem = prepare(state, parse_instruction("put the red block in the red tray", state))
-    winner, _ = race(problem, ["tamer"], 20.0, lambda o: True)
-    base = list(winner.actions)
-    pick = next(a for a in base if a[1] == "pick_from_table")
-    put = next(a for a in base if a[1] == "put_in_tray")
+    problem, base, pick, put = _red_block_plan()
     # the same block first set down on the table elsewhere, then picked up again for the red tray
     eps = Fraction(1, 100)
     t1 = Fraction(pick[0]) + Fraction(pick[3]) + eps

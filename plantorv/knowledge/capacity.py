@@ -19,6 +19,7 @@ their ``on_table`` atoms for the goal (the caller adds them and says so) rather 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 from plantorv.errors import GoalError
 from plantorv.geometry import placing
@@ -26,7 +27,7 @@ from plantorv.geometry.footprint import Footprint
 from plantorv.knowledge import spots
 from plantorv.logs import get_logger
 from plantorv.model.scene import Scene, SceneObject
-from plantorv.model.symbolic import Atom, Derivation, Goal, SymbolicState
+from plantorv.model.symbolic import Atom, Derivation, Goal, ObjectSymbol, SymbolicState
 
 log = get_logger("knowledge")
 
@@ -102,20 +103,17 @@ def check_capacity(scene: Scene, state: SymbolicState, goal: Sequence[Atom]) -> 
         # Of those, the graspable ones the goal names nowhere may leave too, largest first, as few as make room.
         movable = sorted((s for s in staying if s in scene_of and s not in placed_by_goal and by_sym[s].graspable
                           and Atom(predicate="in", args=(s, tray_sym)) not in goal), key=lambda s: -_area(scene_of[s]))
-        left_out: list[str] = []
-        while True:
-            kept = [s for s in staying if s not in left_out]
-            near = _near(scene, tray, {scene_of[s].id for s in entering} | {tray.id}
-                         | {scene_of[s].id for s in inside if s not in kept})
-            obstacles = [(scene_of[s], by_sym[s].type) for s in kept if s in scene_of] + near
-            got = fits(tray, [scene_of[s] for s in entering if s not in hidden], obstacles)
-            if got is None or len(got) + len(hidden) >= len(entering) or len(left_out) == len(movable):
-                break
-            left_out.append(movable[len(left_out)])
-        if got is None or len(got) + len(hidden) >= len(entering):
+        room = _Room(scene, tray, by_sym, scene_of, entering, inside, staying, movable)
+        left_out, kept, got = room.packed(entering)
+        if got is not None and len(got) < len(entering) and hidden:
+            # Room is made for the carriers as measured; only when that fails are they taken to fit.
+            seen = [s for s in entering if s not in hidden]
+            left2, _, got2 = room.packed(seen)
+            if got2 is not None and len(got2) >= len(seen):
+                left_out, got = left2, [*got2, *(scene_of[s] for s in hidden)]
+        if got is None or len(got) >= len(entering):
             aside += [Atom(predicate="on_table", args=(s,)) for s in left_out]
             continue
-        got += [scene_of[s] for s in hidden]
         left = sorted(s for s in entering if scene_of[s] not in got)
         raise GoalError(
             f"the {by_sym[tray_sym].tag or tray_sym} holds {len(got)} of these {len(entering)} objects "
@@ -124,6 +122,33 @@ def check_capacity(scene: Scene, state: SymbolicState, goal: Sequence[Atom]) -> 
             "name another tray for them, or clear it first"
         )
     return aside
+
+
+@dataclass(frozen=True)
+class _Room:
+    """One tray's packing problem: what enters, what is in it, what stays, what may leave."""
+
+    scene: Scene
+    tray: SceneObject
+    by_sym: dict[str, ObjectSymbol]
+    scene_of: dict[str, SceneObject]
+    entering: list[str]
+    inside: list[str]
+    staying: list[str]
+    movable: list[str]
+
+    def packed(self, measured: list[str]) -> tuple[list[str], list[str], list[SceneObject] | None]:
+        """(set aside, kept, what of ``measured`` the floor takes): as few set aside as make room."""
+        left_out: list[str] = []
+        while True:
+            kept = [s for s in self.staying if s not in left_out]
+            near = _near(self.scene, self.tray, {self.scene_of[s].id for s in self.entering} | {self.tray.id}
+                         | {self.scene_of[s].id for s in self.inside if s not in kept})
+            obstacles = [(self.scene_of[s], self.by_sym[s].type) for s in kept if s in self.scene_of] + near
+            got = fits(self.tray, [self.scene_of[s] for s in measured], obstacles)
+            if got is None or len(got) >= len(measured) or len(left_out) == len(self.movable):
+                return left_out, kept, got
+            left_out.append(self.movable[len(left_out)])
 
 
 def _near(scene: Scene, tray: SceneObject, skip: set[str]) -> list[tuple[SceneObject, str]]:

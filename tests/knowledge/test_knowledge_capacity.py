@@ -134,3 +134,14 @@ def test_an_object_with_another_on_it_is_taken_to_fit_until_it_is_seen() -> None
     state2 = build_state(sc2)
     assert any(a.predicate == "on" and a.args[0] == "white_block" for a in state2.atoms)
     assert check_capacity(sc2, state2, parse_instruction("put the green blocks in the red tray", state2).atoms) == []
+
+
+def test_room_is_made_for_a_carrier_as_measured() -> None:
+    """Varied soak seed 5211: taking the carriers to fit skipped the set-aside that made room for them, and the
+    last block found no free spot. They are taken to fit only when no set-aside makes room."""
+    top = block("w", "white", (0.15, -0.02), bottom=CUBE[2], size=CUBE)
+    sc = scene_from_dict(scene([*_scene_dicts(2, inside=1), top]))
+    state = build_state(sc)
+    assert any(a.predicate == "on" and a.args[1] == "green_block_1" for a in state.atoms), state.atoms
+    goal = parse_instruction("put the green blocks in the red tray", state)
+    assert check_capacity(sc, state, goal.atoms) == [Atom(predicate="on_table", args=("white_block_1",))]

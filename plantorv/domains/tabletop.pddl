@@ -9,6 +9,8 @@
 ;; without negative preconditions (which LPG does not accept).
 ;; Durations are static functions computed by plantorv from the metric positions (see
 ;; plantorv/planning/durations.py); every duration is in [2, 30].
+;; Accepts: a tray the goal sends objects into takes only those and what is in it already; a plan never
+;; parks another object there (an engine would, to set a block aside, and fill the tray it must fill).
 ;; Room: put_in_tray needs (room ?t): the tray has a free spot for one more object and the fingers
 ;; (measured by plantorv/knowledge/spots.py). pick_from_tray always frees a spot, so it adds (room ?t).
 ;; Putting in does not delete (room ?t): that is optimistic (the tray is assumed to have room for the next
@@ -35,6 +37,7 @@
     (tray_free ?t - tray)                     ; no arm is working over the tray
     (region_free ?r - region)                 ; no arm is working over the region
     (room ?t - tray)                          ; the tray has a free spot for one more object
+    (accepts ?t - tray ?o - item)             ; static: ?o may be put in ?t (see Accepts above)
     (graspable ?o - item)                     ; static: the gripper can hold ?o
     (grip_free ?o - item)                     ; the open fingers can reach ?o between its neighbours
     (frees ?n - item ?o - item)               ; with ?n moved away, ?o has a clear grasp
@@ -130,7 +133,7 @@
     :parameters (?a - arm ?o - item ?t - tray)
     :duration (= ?duration (tray_time ?o ?t))
     :condition (and (at start (holding ?a ?o)) (at start (tray_free ?t)) (at start (room ?t))
-                    (at start (reaches_tray ?a ?t)))
+                    (at start (accepts ?t ?o)) (at start (reaches_tray ?a ?t)))
     :effect (and (at start (not (holding ?a ?o))) (at start (not (tray_free ?t)))
                  (at end (in ?o ?t)) (at end (clear ?o)) (at end (tray_free ?t)) (at end (free ?a))))
 

@@ -6,6 +6,8 @@
 ;; different trays run in parallel. Durations are static functions computed by plantorv from the metric
 ;; positions (see plantorv/planning/durations.py): approach/retreat time + path length / speed, in [2, 30].
 ;;
+;; Accepts: a tray the goal sends objects into takes only those and what is in it already; a plan never
+;; parks another object there (an engine would, to set a block aside, and fill the tray it must fill).
 ;; Room: a move into a tray needs (room ?to): the tray has a free spot for one more object and the fingers
 ;; (measured by plantorv/knowledge/spots.py). Taking an object out of a tray always frees a spot, so it adds
 ;; (room ?from). Entering does not delete (room ?to): that is optimistic (a tray is assumed to have room for
@@ -20,6 +22,7 @@
     (free ?a - arm)                          ; the arm is idle
     (tray_free ?t - tray)                    ; no arm is working over the tray
     (room ?t - tray)                         ; the tray has a free spot for one more object
+    (accepts ?t - tray ?o - item)            ; static: ?o may enter ?t (see Accepts above)
     (graspable ?o - item)                    ; static: the gripper can hold ?o
     (reaches_item ?a - arm ?o - item)        ; static: ?a reaches ?o where it stands on the table
     (reaches_tray ?a - arm ?t - tray))       ; static: ?a reaches tray ?t
@@ -34,6 +37,7 @@
                     (at start (on_table ?o))
                     (at start (tray_free ?t))
                     (at start (room ?t))
+                    (at start (accepts ?t ?o))
                     (at start (graspable ?o))
                     (at start (reaches_item ?a ?o))
                     (at start (reaches_tray ?a ?t)))
@@ -52,6 +56,7 @@
                     (at start (tray_free ?from))
                     (at start (tray_free ?to))
                     (at start (room ?to))
+                    (at start (accepts ?to ?o))
                     (at start (graspable ?o))
                     (at start (reaches_tray ?a ?from))
                     (at start (reaches_tray ?a ?to)))

@@ -113,6 +113,18 @@ def build_problem(task: Task, domain: str) -> Any:
         kept_actions = [a for a in p.actions if not a.name.endswith("_opening")]
         p.clear_actions()
         p.add_actions(kept_actions)
+    if "accepts" in fluents:  # a tray the goal fills takes what the goal sends there and what it holds already
+        bound: dict[str, set[str]] = {}
+        for g in task.goal:
+            if g.predicate == "in":
+                bound.setdefault(g.args[1], set()).add(g.args[0])
+        for a in task.init:
+            if a.predicate == "in" and a.args[1] in bound:
+                bound[a.args[1]].add(a.args[0])
+        for t in task.trays:
+            for s in task.items:
+                if t not in bound or s in bound[t]:
+                    true("accepts", t, s)
     for arm in task.arms:
         true("free", arm.symbol)
     _reach_facts(task, domain, true)

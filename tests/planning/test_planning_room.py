@@ -196,3 +196,29 @@ def test_detours_are_dropped_only_when_the_plan_stays_valid(monkeypatch: pytest.
     assert simplify.detours(problem, base) == []
     monkeypatch.setattr(simplify, "_valid", lambda problem, actions: False)
     assert simplify.drop_detours(problem, plan) == plan  # never returns an unchecked plan
+
+
+@pytest.mark.parametrize("domain", ["tray-sorting", "tabletop"])
+def test_a_tray_the_goal_fills_accepts_only_what_the_goal_sends_and_what_it_holds(domain: str) -> None:
+    """Varied soak seed 5225: LPG set a red block aside in the green tray (a valid plan), and the second green
+    block then had no room there. A tray the goal fills is no parking spot."""
+    st, g = scenes.sort_trays(4)
+    goal = g.model_copy(update={"atoms": tuple(a for a in g.atoms if a.args[1] == "red_tray")})
+    _, _, problem = prepare(st, goal, domain, None)
+    accepts = {(str(k.args[0]), str(k.args[1])) for k, v in problem.initial_values.items()
+               if k.is_fluent_exp() and k.fluent().name == "accepts" and v.bool_constant_value()}
+    reds = {a.args[0] for a in goal.atoms}
+    blues = {o.symbol for o in st.objects if o.type == "block"} - reds
+    assert {b for t, b in accepts if t == "red_tray"} == reds
+    plan = plan_goal(st, goal, planner="lpg", timeout_s=30, domain=domain)
+    assert not [a for a in plan.actions for s in a.steps if s.kind == "place" and s.target == "red_tray" and s.object in blues]
+
+
+def test_what_a_goal_tray_holds_already_may_step_out_and_back() -> None:
+    state = _trays_state()
+    goal = parse_instruction("put the red block in the red tray", state)
+    _, _, problem = prepare(state, goal)
+    accepts = {(str(k.args[0]), str(k.args[1])) for k, v in problem.initial_values.items()
+               if k.is_fluent_exp() and k.fluent().name == "accepts" and v.bool_constant_value()}
+    residents = {a.args[0] for a in state.atoms if a.predicate == "in" and a.args[1] == "red_tray"}
+    assert residents and {b for t, b in accepts if t == "red_tray"} == residents | {"red_block"}

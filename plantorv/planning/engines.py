@@ -331,6 +331,13 @@ def race(
                     continue
                 if outcome.status == "solved" and accept(outcome):
                     return outcome, outcomes
+                if outcome.status == "solved" and outcome.engine not in retried:
+                    # A plan the validator rejects is, from these engines, a file read half-written (LPG's
+                    # -quality mode under load, now and then): once more, as for an empty plan.
+                    log.info("%s returned a plan the validator rejects; running it once more", outcome.engine)
+                    retried.add(outcome.engine)
+                    running.append(_start(ctx, outcome.engine, problem))
+                    continue
                 if outcome.status == "unsolvable-proven":
                     return outcome, outcomes
         for run in running:

@@ -131,3 +131,34 @@ def test_an_empty_plan_from_an_engine_runs_it_once_more(tmp_path: Any, monkeypat
     plan = plan_goal(st, g, planner="lpg", timeout_s=30)
     assert first.exists() and plan.engine == "lpg" and len(plan.actions) == 2
     _check_executable(plan)
+
+
+def test_a_plan_the_validator_rejects_runs_the_engine_once_more(tmp_path: Any, monkeypatch: pytest.MonkeyPatch) -> None:
+    """CI on a loaded machine: LPG's -quality mode returned a plan short of the goal (a file read half-written)
+    and the run failed with "invalid (unsatisfied_goals)". The engine is run once more; a second bad plan is
+    the answer."""
+    st, g = scenes.sort_trays(2)
+    real = engines._solve_in_child
+    first = tmp_path / "first"
+
+    def flaky(conn: Any, engine: str, problem: Any) -> None:
+        if not first.exists():
+            first.write_text("x")
+            conn.send(engines.EngineOutcome(engine, "solved", [("0", "move_table_to_tray", ("arm1", "red_block_0", "red_tray"),
+                                                                "1")], 0.01))
+            conn.close()
+            return
+        real(conn, engine, problem)
+
+    monkeypatch.setattr(engines, "_solve_in_child", flaky)
+    plan = plan_goal(st, g, planner="lpg", timeout_s=30)
+    assert first.exists() and plan.engine == "lpg" and len(plan.actions) == 2
+
+    def always_bad(conn: Any, engine: str, problem: Any) -> None:
+        conn.send(engines.EngineOutcome(engine, "solved", [("0", "move_table_to_tray", ("arm1", "red_block_0", "red_tray"),
+                                                            "1")], 0.01))
+        conn.close()
+
+    monkeypatch.setattr(engines, "_solve_in_child", always_bad)
+    with pytest.raises(PlanningError, match="invalid"):
+        plan_goal(st, g, planner="lpg", timeout_s=30)

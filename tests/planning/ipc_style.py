@@ -2,7 +2,8 @@
 
 Written for plantorv in the shape of the IPC benchmarks a user might bring: classical 4-operator
 blocksworld, a temporal satellite domain (slew durations from functions), a temporal driverlog domain whose
-``at`` takes ``(either truck driver package)`` and whose ``walk`` moves ``(either driver)``-typed agents.
+``at`` takes ``(either truck driver package)`` and whose ``walk`` moves ``(either driver)``-typed agents, and a
+temporal rovers domain (navigate, sample soil, calibrate, take images, send data to the lander over one channel).
 Each generator returns (domain text, problem text); ``size`` is the IPC problem number's scale.
 """
 
@@ -194,4 +195,100 @@ def driverlog(size: int, seed: int = 0) -> tuple[str, str]:
     return DRIVERLOG, problem
 
 
-SUITES = {"blocksworld": blocksworld, "satellite": satellite, "driverlog": driverlog}
+ROVERS = """(define (domain rovers-time)
+  (:requirements :typing :durative-actions)
+  (:types rover waypoint store camera mode lander objective)
+  (:predicates (at ?r - rover ?w - waypoint) (at_lander ?l - lander ?w - waypoint)
+               (can_traverse ?r - rover ?a - waypoint ?b - waypoint) (available ?r - rover)
+               (equipped_for_soil ?r - rover) (equipped_for_imaging ?r - rover)
+               (store_of ?s - store ?r - rover) (empty ?s - store) (full ?s - store)
+               (at_soil_sample ?w - waypoint) (have_soil ?r - rover ?w - waypoint) (communicated_soil ?w - waypoint)
+               (visible ?a - waypoint ?b - waypoint) (channel_free ?l - lander)
+               (on_board ?c - camera ?r - rover) (supports ?c - camera ?m - mode) (calibrated ?c - camera ?r - rover)
+               (calibration_target ?c - camera ?o - objective) (visible_from ?o - objective ?w - waypoint)
+               (have_image ?r - rover ?o - objective ?m - mode) (communicated_image ?o - objective ?m - mode))
+  (:durative-action navigate
+    :parameters (?r - rover ?a - waypoint ?b - waypoint)
+    :duration (= ?duration 5)
+    :condition (and (over all (can_traverse ?r ?a ?b)) (at start (available ?r)) (at start (at ?r ?a))
+                    (over all (visible ?a ?b)))
+    :effect (and (at start (not (at ?r ?a))) (at end (at ?r ?b))))
+  (:durative-action sample_soil
+    :parameters (?r - rover ?s - store ?w - waypoint)
+    :duration (= ?duration 10)
+    :condition (and (over all (at ?r ?w)) (at start (at_soil_sample ?w)) (at start (equipped_for_soil ?r))
+                    (at start (store_of ?s ?r)) (at start (empty ?s)) (at start (available ?r)))
+    :effect (and (at start (not (empty ?s))) (at start (not (available ?r))) (at end (full ?s))
+                 (at end (have_soil ?r ?w)) (at end (not (at_soil_sample ?w))) (at end (available ?r))))
+  (:durative-action drop
+    :parameters (?r - rover ?s - store)
+    :duration (= ?duration 1)
+    :condition (and (at start (store_of ?s ?r)) (at start (full ?s)))
+    :effect (and (at end (not (full ?s))) (at end (empty ?s))))
+  (:durative-action calibrate
+    :parameters (?r - rover ?c - camera ?o - objective ?w - waypoint)
+    :duration (= ?duration 5)
+    :condition (and (at start (equipped_for_imaging ?r)) (at start (calibration_target ?c ?o))
+                    (over all (at ?r ?w)) (at start (visible_from ?o ?w)) (at start (on_board ?c ?r)))
+    :effect (at end (calibrated ?c ?r)))
+  (:durative-action take_image
+    :parameters (?r - rover ?w - waypoint ?o - objective ?c - camera ?m - mode)
+    :duration (= ?duration 7)
+    :condition (and (over all (calibrated ?c ?r)) (at start (on_board ?c ?r)) (over all (equipped_for_imaging ?r))
+                    (over all (supports ?c ?m)) (over all (visible_from ?o ?w)) (over all (at ?r ?w)))
+    :effect (and (at end (have_image ?r ?o ?m)) (at end (not (calibrated ?c ?r)))))
+  (:durative-action communicate_soil_data
+    :parameters (?r - rover ?l - lander ?p - waypoint ?x - waypoint ?y - waypoint)
+    :duration (= ?duration 10)
+    :condition (and (over all (at ?r ?x)) (over all (at_lander ?l ?y)) (at start (have_soil ?r ?p))
+                    (at start (visible ?x ?y)) (at start (available ?r)) (at start (channel_free ?l)))
+    :effect (and (at start (not (available ?r))) (at start (not (channel_free ?l))) (at end (channel_free ?l))
+                 (at end (communicated_soil ?p)) (at end (available ?r))))
+  (:durative-action communicate_image_data
+    :parameters (?r - rover ?l - lander ?o - objective ?m - mode ?x - waypoint ?y - waypoint)
+    :duration (= ?duration 15)
+    :condition (and (over all (at ?r ?x)) (over all (at_lander ?l ?y)) (at start (have_image ?r ?o ?m))
+                    (at start (visible ?x ?y)) (at start (available ?r)) (at start (channel_free ?l)))
+    :effect (and (at start (not (available ?r))) (at start (not (channel_free ?l))) (at end (channel_free ?l))
+                 (at end (communicated_image ?o ?m)) (at end (available ?r)))))
+"""
+
+
+def rovers(size: int, seed: int = 0) -> tuple[str, str]:
+    """``size`` + 3 waypoints on a ring with chords (each link traversable and visible both ways), ``size`` // 5 + 1
+    rovers with a store and a camera, soil samples at about a third of the waypoints, ``size`` // 3 + 1
+    objectives; goal: ``size`` // 2 + 1 soil data and images sent to the lander."""
+    rng = random.Random(seed * 1000 + size)
+    wps = [f"wp{i}" for i in range(size + 3)]
+    n = len(wps)
+    links = {(wps[k], wps[(k + 1) % n]) for k in range(n)}
+    links |= {(rng.choice(wps), rng.choice(wps)) for _ in range(n // 2)}
+    links = {(a, b) for a, b in links if a != b}
+    rovers_ = [f"rover{i}" for i in range(size // 5 + 1)]
+    objectives = [f"obj{i}" for i in range(size // 3 + 1)]
+    modes = ["colour", "high_res"]
+    init = ["(channel_free lander0)", f"(at_lander lander0 {wps[0]})"]
+    for a, b in links:
+        init += [f"(visible {a} {b})", f"(visible {b} {a})"]
+    for r in rovers_:
+        init += [f"(at {r} {rng.choice(wps)})", f"(available {r})", f"(equipped_for_soil {r})", f"(equipped_for_imaging {r})",
+                 f"(store_of store_{r} {r})", f"(empty store_{r})", f"(on_board cam_{r} {r})",
+                 f"(calibration_target cam_{r} {rng.choice(objectives)})"]
+        init += [f"(supports cam_{r} {m})" for m in modes]
+        for a, b in links:
+            init += [f"(can_traverse {r} {a} {b})", f"(can_traverse {r} {b} {a})"]
+    soil = sorted(rng.sample(wps[1:], max(1, n // 3)))
+    init += [f"(at_soil_sample {w})" for w in soil]
+    for o in objectives:
+        init += [f"(visible_from {o} {w})" for w in rng.sample(wps, 2)]
+    goal = [f"(communicated_soil {w})" for w in soil[: size // 2 + 1]]
+    goal += [f"(communicated_image {o} {rng.choice(modes)})" for o in objectives[: size // 4 + 1]]
+    objs = (f"{' '.join(rovers_)} - rover {' '.join(wps)} - waypoint {' '.join('store_' + r for r in rovers_)} - store "
+            f"{' '.join('cam_' + r for r in rovers_)} - camera {' '.join(modes)} - mode lander0 - lander "
+            f"{' '.join(objectives)} - objective")
+    problem = (f"(define (problem rovers-{size}-{seed}) (:domain rovers-time)\n  (:objects {objs})\n"
+               f"  (:init {' '.join(init)})\n  (:goal (and {' '.join(goal)})))\n")
+    return ROVERS, problem
+
+
+SUITES = {"blocksworld": blocksworld, "satellite": satellite, "driverlog": driverlog, "rovers": rovers}

@@ -112,22 +112,32 @@ def test_when_every_engine_fails_the_error_names_each_one_on_one_line() -> None:
     assert _failure(outs[-1], outs, [], goal, 60.0).startswith("goal unreachable: tamer found no plan for in(a,t)")
 
 
-def test_an_empty_plan_from_an_engine_runs_it_once_more(tmp_path: Any, monkeypatch: pytest.MonkeyPatch) -> None:
-    """An engine that says "solved" with no actions while goals are left (LPG -quality now and then, on a
-    loaded machine) is run again instead of the plan being rejected as invalid."""
-    st, g = scenes.sort_trays(2)
+def _first_answer(tmp_path: Any, monkeypatch: pytest.MonkeyPatch, actions: list[Any]) -> Any:
+    """Engines whose first run answers "solved" with ``actions``; later runs are real. The marker file says
+    whether the first run happened (the children are forked: only the file system is shared)."""
     real = engines._solve_in_child
     first = tmp_path / "first"
 
     def flaky(conn: Any, engine: str, problem: Any) -> None:
         if not first.exists():
             first.write_text("x")
-            conn.send(engines.EngineOutcome(engine, "solved", [], 0.01))
+            conn.send(engines.EngineOutcome(engine, "solved", list(actions), 0.01))
             conn.close()
             return
         real(conn, engine, problem)
 
     monkeypatch.setattr(engines, "_solve_in_child", flaky)
+    return first
+
+
+BAD = [("0", "move_table_to_tray", ("arm1", "red_block_0", "red_tray"), "1")]  # short of the goal
+
+
+def test_an_empty_plan_from_an_engine_runs_it_once_more(tmp_path: Any, monkeypatch: pytest.MonkeyPatch) -> None:
+    """An engine that says "solved" with no actions while goals are left (LPG -quality now and then, on a
+    loaded machine) is run again instead of the plan being rejected as invalid."""
+    st, g = scenes.sort_trays(2)
+    first = _first_answer(tmp_path, monkeypatch, [])
     plan = plan_goal(st, g, planner="lpg", timeout_s=30)
     assert first.exists() and plan.engine == "lpg" and len(plan.actions) == 2
     _check_executable(plan)
@@ -138,25 +148,12 @@ def test_a_plan_the_validator_rejects_runs_the_engine_once_more(tmp_path: Any, m
     and the run failed with "invalid (unsatisfied_goals)". The engine is run once more; a second bad plan is
     the answer."""
     st, g = scenes.sort_trays(2)
-    real = engines._solve_in_child
-    first = tmp_path / "first"
-
-    def flaky(conn: Any, engine: str, problem: Any) -> None:
-        if not first.exists():
-            first.write_text("x")
-            conn.send(engines.EngineOutcome(engine, "solved", [("0", "move_table_to_tray", ("arm1", "red_block_0", "red_tray"),
-                                                                "1")], 0.01))
-            conn.close()
-            return
-        real(conn, engine, problem)
-
-    monkeypatch.setattr(engines, "_solve_in_child", flaky)
+    first = _first_answer(tmp_path, monkeypatch, BAD)
     plan = plan_goal(st, g, planner="lpg", timeout_s=30)
     assert first.exists() and plan.engine == "lpg" and len(plan.actions) == 2
 
     def always_bad(conn: Any, engine: str, problem: Any) -> None:
-        conn.send(engines.EngineOutcome(engine, "solved", [("0", "move_table_to_tray", ("arm1", "red_block_0", "red_tray"),
-                                                            "1")], 0.01))
+        conn.send(engines.EngineOutcome(engine, "solved", list(BAD), 0.01))
         conn.close()
 
     monkeypatch.setattr(engines, "_solve_in_child", always_bad)

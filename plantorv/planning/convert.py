@@ -190,6 +190,12 @@ def steps_for(name: str, params: tuple[str, ...]) -> tuple[MotionStep, ...]:
     )
 
 
+def arm_names(problem: Any) -> set[str]:
+    """The PDDL names of the problem's arms (the objects of type ``arm``)."""
+    arm_type = next((t for t in problem.user_types if t.name == "arm"), None)
+    return {o.name for o in problem.all_objects if o.type == arm_type} if arm_type is not None else set()
+
+
 def plan_actions(problem: Any, up_plan: Any) -> list[PlanAction]:
     """The plan's actions over the state's symbols (PDDL names read back: :mod:`plantorv.planning.names`)."""
     out = []

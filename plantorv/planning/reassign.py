@@ -24,12 +24,13 @@ from __future__ import annotations
 from fractions import Fraction
 from typing import Any
 
+from plantorv.errors import PlanningError
 from plantorv.logs import get_logger
 from plantorv.model.symbolic import Atom
 from plantorv.planning import convert
 from plantorv.planning.engines import RawAction
 from plantorv.planning.partial_order import RESOURCE_PREDICATES
-from plantorv.planning.separation import EPSILON_S
+from plantorv.planning.separation import EPSILON_S, decimal_time
 
 log = get_logger("planning")
 
@@ -51,14 +52,10 @@ def _makespan(actions: list[RawAction]) -> Fraction:
     return max((Fraction(s) + Fraction(d) for s, _, _, d in actions), default=Fraction(0))
 
 
-def arm_names(problem: Any) -> list[str]:
-    return sorted(o.name for o in problem.all_objects if o.type.is_user_type() and o.type.name == "arm")
-
-
 def reassign(problem: Any, actions: list[RawAction], eps: Fraction = EPSILON_S) -> list[RawAction]:
     """``actions`` (valid) re-assigned to the problem's arms and list-scheduled, when that validates and is
     shorter."""
-    arms = arm_names(problem)
+    arms = sorted(convert.arm_names(problem))
     if len(arms) < 2 or len(actions) < 2 or not _whole_moves(actions):
         return actions
     order = sorted(range(len(actions)), key=lambda i: (Fraction(actions[i][0]), i))
@@ -104,18 +101,15 @@ def reassign(problem: Any, actions: list[RawAction], eps: Fraction = EPSILON_S) 
             lock_free[t] = end[i] + eps
         placed.append((start, name, (arm, *params[1:]), dur))
         todo.remove(i)
-    out = [(_decimal(s), n, p, d) for s, n, p, d in sorted(placed, key=lambda x: x[0])]
+    out = [(decimal_time(s), n, p, d) for s, n, p, d in sorted(placed, key=lambda x: x[0])]
     before, after = _makespan(actions), _makespan(out)
     if after >= before:
         return actions
     try:
         convert.validate(problem, convert.to_up_plan(problem, out), "reassign")
-    except Exception as exc:  # noqa: BLE001 - a rejected schedule only means the engine's stays
+    except PlanningError as exc:  # a rejected schedule only means the engine's stays
         log.info("re-assigned schedule rejected: %s", exc)
         return actions
     log.info("moves re-assigned to %d arms: makespan %.2f -> %.2f s", len(arms), float(before), float(after))
     return out
 
-
-def _decimal(x: Fraction) -> str:
-    return str(x.numerator) if x.denominator == 1 else f"{float(x):.6f}".rstrip("0").rstrip(".")

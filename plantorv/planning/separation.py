@@ -94,7 +94,7 @@ def separate(problem: Any, actions: list[RawAction], eps: Fraction = EPSILON_S,
     if s is None:
         log.info("no ε-separated schedule keeps this plan's order (durations too close)")
         return None
-    return [(_decimal(s[k]), name, params, dur) for k, (_, name, params, dur) in enumerate(actions)]
+    return [(decimal_time(s[k]), name, params, dur) for k, (_, name, params, dur) in enumerate(actions)]
 
 
 def min_separation(problem: Any, actions: list[RawAction]) -> Fraction | None:
@@ -105,7 +105,7 @@ def min_separation(problem: Any, actions: list[RawAction]) -> Fraction | None:
     return min(gaps) if gaps else None
 
 
-def _decimal(x: Fraction) -> str:
+def decimal_time(x: Fraction) -> str:
     """A start time as the engines write them: exact for the hundredths ε makes."""
     return str(x.numerator) if x.denominator == 1 else f"{float(x):.6f}".rstrip("0").rstrip(".")
 

@@ -35,8 +35,7 @@ def _where(atoms: tuple[Atom, ...], obj: str) -> frozenset[Atom]:
 
 
 def _arm_sequences(problem: Any, actions: list[RawAction]) -> list[list[int]]:
-    arm_type = next((t for t in problem.user_types if t.name == "arm"), None)
-    arms = {o.name for o in problem.all_objects if o.type == arm_type}
+    arms = convert.arm_names(problem)
     by_arm: dict[str, list[int]] = {}
     for i, (_, _, params, _) in enumerate(actions):
         arm = next((p for p in params if p in arms), None)

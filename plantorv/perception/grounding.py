@@ -51,6 +51,7 @@ from plantorv.perception.geometry import (
     to_plane_frame,
 )
 from plantorv.perception.occlusion import footprint_cuts
+from plantorv.perception.plane import heights
 from plantorv.perception.registration import ray_grid
 
 DEPTH_METHODS = ("mask-median", "bbox-center")
@@ -127,12 +128,15 @@ def _project(camera: CameraIntrinsics, p: np.ndarray) -> tuple[float, float] | N
     return (float(uv[0]), float(uv[1])) if np.all(np.isfinite(uv)) else None
 
 
-def ground(ctx: FrameContext, segments: list[Segment], depth_method: str = "mask-median") -> list[Grounded]:
-    """Ground every segment; ``ctx.support_plane`` must be set (the pipeline fits it)."""
+def ground(ctx: FrameContext, segments: list[Segment], depth_method: str = "mask-median",
+           heights_m: np.ndarray | None = None) -> list[Grounded]:
+    """Ground every segment; ``ctx.support_plane`` must be set (the pipeline fits it). ``heights_m``: each
+    pixel's height above that plane, when the caller has it (:func:`plantorv.perception.plane.heights`)."""
     if depth_method not in DEPTH_METHODS:
         raise PerceptionError(f"unknown depth method {depth_method!r}; choose one of {', '.join(DEPTH_METHODS)}")
     plane = ctx.support_plane
     rig = ctx.frame.rig
+    hmap = None if plane is None else heights(ctx.points_camera, plane) if heights_m is None else heights_m
     first: list[tuple[Grounded, Segment]] = []
     for seg in segments:
         m = np.asarray(seg.mask, dtype=bool)
@@ -144,8 +148,8 @@ def ground(ctx: FrameContext, segments: list[Segment], depth_method: str = "mask
         pts = pts[np.isfinite(pts).all(axis=1)]
         pos_cam = tuple(float(v) for v in pts.mean(axis=0)) if pts.shape[0] else None
         meas = measure(pts, plane, tray=seg.kind_hint == "tray") if plane is not None else None
-        if meas is not None and plane is not None:
-            extra = _top_edge_points(ctx, m, plane, meas.top_m)
+        if meas is not None and plane is not None and hmap is not None:
+            extra = _top_edge_points(ctx, m, plane, hmap, meas.top_m)
             if extra.shape[0]:
                 meas = measure(np.concatenate([pts, extra]), plane, tray=seg.kind_hint == "tray") or meas
         g = Grounded(bbox=bbox, centroid_px=centroid, depth_mm=depth_mm, depth_method=used,
@@ -155,8 +159,8 @@ def ground(ctx: FrameContext, segments: list[Segment], depth_method: str = "mask
     if plane is None:
         return [g for g, _ in first]
     first = _extend_supports(ctx, first, plane)
-    heights = ctx.points_camera @ np.asarray(plane.normal, dtype=np.float32) + np.float32(plane.d)
-    cuts = footprint_cuts([(g.measure, seg) for g, seg in first], ctx.depth_m, heights)
+    assert hmap is not None
+    cuts = footprint_cuts([(g.measure, seg) for g, seg in first], ctx.depth_m, hmap)
     return [replace(_finish(g, seg, first, plane, rig.color, rig.T_base_camera), footprint_cut=cut)
             for (g, seg), cut in zip(first, cuts, strict=True)]
 
@@ -220,7 +224,7 @@ def _extend_supports(ctx: FrameContext, items: list[tuple[Grounded, Segment]], p
     return out
 
 
-def _top_edge_points(ctx: FrameContext, mask: np.ndarray, plane: Plane, top: float) -> np.ndarray:
+def _top_edge_points(ctx: FrameContext, mask: np.ndarray, plane: Plane, hmap: np.ndarray, top: float) -> np.ndarray:
     """Points for the mask pixels next to the top face that have no depth, on the top-face plane.
 
     A depth sensor drops the pixels on both sides of a depth jump (flying-pixel filtering), so the far
@@ -228,7 +232,6 @@ def _top_edge_points(ctx: FrameContext, mask: np.ndarray, plane: Plane, top: flo
     crease with the front face) does not; the footprint centre would then move towards the camera.
     Those pixels are in the colour mask, so their rays are intersected with the plane at the top height.
     """
-    hmap = ctx.points_camera @ np.asarray(plane.normal, dtype=np.float32) + np.float32(plane.d)
     top_face = mask & (hmap >= top - TOP_EDGE_BAND_M)
     if not top_face.any():
         return np.zeros((0, 3))

@@ -127,7 +127,7 @@ def perceive(
             anns = list(ann_b.annotate(ctx, kept)) if kept else []
             if len(anns) != len(kept):
                 raise PerceptionError(f"annotator {annotator!r} returned {len(anns)} annotations for {len(kept)} masks")
-            grounded = ground(ctx, kept, depth_method)
+            grounded = ground(ctx, kept, depth_method, h)
             objects = [_scene_object(i, s, a, g) for i, (s, a, g) in enumerate(zip(kept, anns, grounded, strict=True))]
     c = frame.rig.color
     dcam = frame.rig.depth_camera

@@ -18,20 +18,16 @@ import sys
 import tempfile
 from pathlib import Path
 
-from bench.bench_planning import MINIMAL, ROOT, _timed
+from bench.bench_planning import MINIMAL, _timed
 from bench.common import Row
+from tests.planning import val
 
 GROUP = "user pddl"
-VAL_DIR = ROOT.parent / "shared" / "tools" / "val"
 
 
 def _val(domain: Path, problem: Path, plan: Path) -> bool | None:
-    exe = VAL_DIR / "Validate"
-    if not exe.is_file():
-        return None
-    r = subprocess.run([str(exe), str(domain), str(problem), str(plan)], capture_output=True, text=True, timeout=120,
-                       env={**os.environ, "LD_LIBRARY_PATH": str(VAL_DIR)})
-    return r.returncode == 0
+    r = val.validate(domain, problem, plan)
+    return None if r is None else r.returncode == 0
 
 
 def _case(d: Path, suite: str, size: int, repeat: int) -> tuple[float | None, float | None, str, bool | None]:

@@ -9,30 +9,28 @@ must be at least that far apart. Skipped when VAL is not there. Tamer is capped 
 
 from __future__ import annotations
 
-import os
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from bench.bench_planning import ROOT, tower_task, tray_task
+from bench.bench_planning import tower_task, tray_task
 from bench.common import Row
 from plantorv.errors import PlanningError
+from tests.planning import val
 
 GROUP = "VAL"
-VAL_DIR = ROOT.parent / "shared" / "tools" / "val"
 
 
 def _val(d: Path, p: Path, plan: Path) -> tuple[bool, str]:
-    r = subprocess.run([str(VAL_DIR / "Validate"), str(d), str(p), str(plan)], capture_output=True, text=True, timeout=300,
-                       env={**os.environ, "LD_LIBRARY_PATH": str(VAL_DIR)})
+    r = val.validate(d, p, plan, timeout_s=300)
+    assert r is not None  # run() checks that VAL is there
     last = next((ln for ln in reversed(r.stdout.splitlines()) if ln.strip()), "")
     return r.returncode == 0, last
 
 
 def run(quick: bool = False) -> list[Row]:
-    if not (VAL_DIR / "Validate").is_file():
+    if not val.available():
         return [Row(GROUP, "VAL on emitted plans", None, note="VAL not found at ../shared/tools/val; skipped")]
     from plantorv.planning import render
     from plantorv.planning.solve import plan_goal, prepare, write_pddl

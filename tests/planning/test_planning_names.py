@@ -3,9 +3,7 @@ plan.json agree on their names (planning.names)."""
 
 from __future__ import annotations
 
-import os
 import re
-import subprocess
 from pathlib import Path
 
 import pytest
@@ -14,12 +12,12 @@ from plantorv.model.symbolic import Atom, Goal, SymbolicState
 from plantorv.planning.names import PDDL_KEYWORDS, escaped_names
 from plantorv.planning.render import pddl_plan_text
 from plantorv.planning.solve import plan_goal, prepare, write_pddl
+from tests.planning import val
 from tests.planning.scenes import at, block, tray
 
 # Domain names of the shipped domains and PDDL keywords an object might be tagged with.
 RESERVED = ["room", "item", "graspable", "stack", "pick_up", "on_table", "holding", "time", "goal", "init",
             "objects", "at", "start", "end", "and", "domain", "duration", "block"]
-VAL = Path(__file__).resolve().parents[3] / "shared" / "tools" / "val" / "Validate"
 
 
 def _sort(names: list[str]) -> tuple[SymbolicState, Goal]:
@@ -64,10 +62,8 @@ def test_objects_named_like_keywords_or_domain_names_plan_and_their_files_agree(
     used = {w for line in text.splitlines() if not line.startswith(";") for w in re.findall(r"\(([^)]*)\)", line)[0].split()[1:]}
     assert used <= declared, (used - declared, declared)  # the plan text names what the problem declares
     assert not (set(plan.pddl_names.values()) & PDDL_KEYWORDS)
-    if VAL.is_file():
-        plan_file = tmp_path / "plan.pddl"
-        plan_file.write_text(text)
-        env = dict(os.environ, LD_LIBRARY_PATH=str(VAL.parent))
-        out = subprocess.run([str(VAL), str(domain_file), str(problem_file), str(plan_file)], capture_output=True,
-                             text=True, env=env, timeout=60)
-        assert "Plan valid" in out.stdout, out.stdout[-2000:]  # (where ../shared/tools/val is there)
+    plan_file = tmp_path / "plan.pddl"
+    plan_file.write_text(text)
+    out = val.validate(domain_file, problem_file, plan_file, timeout_s=60)
+    if out is not None:  # (where ../shared/tools/val is there)
+        assert "Plan valid" in out.stdout, out.stdout[-2000:]

@@ -3,9 +3,6 @@ re-assigned to arms and list-scheduled, kept only when valid and shorter."""
 
 from __future__ import annotations
 
-import os
-import shutil
-import subprocess
 from pathlib import Path
 
 import pytest
@@ -13,9 +10,7 @@ import pytest
 from plantorv.planning import reassign as ra
 from plantorv.planning.engines import race
 from plantorv.planning.solve import plan_goal, prepare, write_pddl
-from tests.planning import scenes
-
-VAL_DIR = Path(__file__).resolve().parents[2].parent / "shared" / "tools" / "val"
+from tests.planning import scenes, val
 
 
 @pytest.mark.parametrize("planner", ["lpg", "tamer"])
@@ -35,8 +30,7 @@ def test_two_arms_sorting_eight_blocks_take_little_more_than_the_busier_trays_ti
 
 
 def test_the_reassigned_plan_passes_val(tmp_path: Path) -> None:
-    exe = VAL_DIR / "Validate"
-    if not exe.is_file() or shutil.which(str(exe)) is None:
+    if not val.available():
         pytest.skip("VAL is not at ../shared/tools/val")
     from plantorv.planning import render
 
@@ -45,9 +39,8 @@ def test_the_reassigned_plan_passes_val(tmp_path: Path) -> None:
     d, p = write_pddl(problem, dom, tmp_path)
     plan = plan_goal(st, g, planner="lpg", timeout_s=60, arms=2)
     (tmp_path / "plan.pddl").write_text(render.pddl_plan_text(plan))
-    r = subprocess.run([str(exe), str(d), str(p), str(tmp_path / "plan.pddl")], capture_output=True, text=True,
-                       env={**os.environ, "LD_LIBRARY_PATH": str(VAL_DIR)}, timeout=60)
-    assert r.returncode == 0, r.stdout[-400:]
+    r = val.validate(d, p, tmp_path / "plan.pddl", timeout_s=60)
+    assert r is not None and r.returncode == 0, r and r.stdout[-400:]
 
 
 def test_an_arm_takes_only_the_moves_it_reaches() -> None:

@@ -4,7 +4,6 @@ and classical, ``either`` types, the same engines, validation, ε-separation and
 from __future__ import annotations
 
 import json
-import shutil
 from fractions import Fraction
 from pathlib import Path
 from typing import Any
@@ -15,9 +14,8 @@ from plantorv.errors import InputError
 from plantorv.planning import userpddl
 from plantorv.planning.either import compile_either
 from tests.conftest import assert_error_line
+from tests.planning import val
 from tests.planning.ipc_style import SUITES
-
-VAL_DIR = Path(__file__).resolve().parents[2].parent / "shared" / "tools" / "val"
 
 
 def _files(tmp: Path, suite: str, size: int) -> tuple[Path, Path]:
@@ -28,15 +26,8 @@ def _files(tmp: Path, suite: str, size: int) -> tuple[Path, Path]:
 
 
 def _val(domain: Path, problem: Path, plan: Path) -> bool | None:
-    import os
-    import subprocess
-
-    exe = VAL_DIR / "Validate"
-    if not exe.is_file() or shutil.which(str(exe)) is None:
-        return None
-    r = subprocess.run([str(exe), str(domain), str(problem), str(plan)], capture_output=True, text=True,
-                       env={**os.environ, "LD_LIBRARY_PATH": str(VAL_DIR)}, timeout=60)
-    return r.returncode == 0
+    r = val.validate(domain, problem, plan, timeout_s=60)
+    return None if r is None else r.returncode == 0
 
 
 @pytest.mark.parametrize(("suite", "size"), [("satellite", 3), ("driverlog", 4), ("rovers", 4)])

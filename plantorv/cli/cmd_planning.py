@@ -114,8 +114,7 @@ def plan(
     check_planner(planner)  # unknown or missing engine fails before any work
     if timeout <= 0:
         raise PlanningError(f"--timeout must be positive (got {timeout:g})")
-    user_domain = domain.lower().endswith(".pddl") or Path(domain).is_file()
-    if problem is not None or user_domain:
+    if problem is not None or _domain_file(domain):
         result = _user_plan(scene_file, instruction, goal, domain, problem, arms, planner, timeout)
     else:
         if scene_file is None:
@@ -143,6 +142,11 @@ def plan(
                f"engine {result.engine}, validated -> {out}")
 
 
+def _domain_file(domain: str) -> bool:
+    """Is ``--domain`` the user's own domain file rather than one of the shipped domains' names?"""
+    return domain.lower().endswith(".pddl") or Path(domain).is_file()
+
+
 def _user_plan(scene_file: str | None, instruction: str | None, goal: str | None, domain: str, problem: Path | None,
                arms: int | None, planner: str, timeout: float) -> Any:
     """``--domain D.pddl --problem P.pddl``: the user's own PDDL, no scene."""
@@ -151,7 +155,7 @@ def _user_plan(scene_file: str | None, instruction: str | None, goal: str | None
 
     if problem is None:
         raise InputError(f"--domain {domain} is a domain file: give its problem with --problem P.pddl", field="problem")
-    if not (domain.lower().endswith(".pddl") or Path(domain).is_file()):
+    if not _domain_file(domain):
         raise InputError(f"--problem needs the domain file it belongs to (--domain D.pddl), not {domain!r}",
                          field="domain")
     extra = [what for what, v in (("a scene", scene_file), ("an instruction", instruction), ("--goal", goal),

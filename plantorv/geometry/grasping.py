@@ -188,7 +188,8 @@ def _find_grasp_at(me: ObjectPose, poses: Iterable[ObjectPose], tip_z: float, ex
                    ) -> tuple[Grasp | None, list[Obstacle]]:
     yaws = [(me.yaw_rad, me.width_m, me.length_m)]
     turned = (wrap_yaw(me.yaw_rad + math.pi / 2, math.pi), me.length_m, me.width_m)
-    if me.width_cut != me.length_cut:
+    one_cut = me.width_cut != me.length_cut
+    if one_cut:
         # Across an extent an occluder may have cut short only when nothing else is clear: the faces across
         # the other one first (a flag can be wrong; an object hemmed on those faces keeps its old grasp).
         yaws = [turned, *yaws] if me.width_cut else [*yaws, turned]
@@ -201,7 +202,7 @@ def _find_grasp_at(me: ObjectPose, poses: Iterable[ObjectPose], tip_z: float, ex
     for yaw, across, along in yaws:
         shifts = [0.0] if me.kind == "cylinder" else grasp_shifts(along)
         tries += [(abs(sh), yaw, across, sh) for sh in shifts]
-    if me.width_cut != me.length_cut:  # every slide of the preferred faces before the other pair
+    if one_cut:  # every slide of the preferred faces before the other pair
         tries.sort(key=lambda t: (t[1] != yaws[0][0], t[0]))
     else:
         tries.sort(key=lambda t: t[0])  # stable: the yaw order holds within one shift

@@ -13,7 +13,8 @@ What stays: every object in the tray that the goal does not send elsewhere, exce
 starts full, the graspable ones the goal says nothing of (planning sets those aside on the table to make
 room, as it does for ``room(T)``). When what enters does not fit beside what stays, the graspable objects
 the goal names nowhere leave too, largest first and as few as make room: :func:`check_capacity` returns
-their ``on_table`` atoms for the goal (the caller adds them and says so) rather than refusing. Trays whose turn is unknown (no base-frame outline) are not checked here; ``room(T)`` and execution still are.
+their ``on_table`` atoms for the goal (the caller adds them and says so) rather than refusing. Trays whose
+turn is unknown (no base-frame outline) are not checked here; ``room(T)`` and execution still are.
 """
 
 from __future__ import annotations

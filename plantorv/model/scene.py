@@ -72,7 +72,7 @@ class SceneObject(Frozen):
     # T_base_camera: the object's orientation for the gripper, measured on its points, not its silhouette.
     footprint_yaw_rad: float | None = None
     # Whether the footprint's (long, short) extent was cut short by a taller object in front of it: the
-    # object may reach further on that side than measured, so the fingers never close across it.
+    # object may reach further on that side than measured, so the fingers close across it only as a last resort.
     footprint_cut: tuple[bool, bool] = (False, False)
     grasp_px: Vec2 | None = None  # centre of the top surface (tray: of its floor)
     grasp_depth_mm: float | None = None

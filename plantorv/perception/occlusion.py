@@ -3,13 +3,14 @@
 A block half behind a bottle shows only the part of its top face the bottle leaves, and its footprint is
 measured short across the hidden side (varied soak seed 5219: 43 × 19 mm for a 40 × 46 mm block; the
 fingers, opened across the 19 mm, came down on its top). A footprint extent is *cut* when another object
-touches the mask (or all but: the flying pixels of a depth jump are in neither), stands taller than this one's top (a lower one hides sides only, never the top face
-the footprint is measured on) and is nearer to the camera where the two masks meet; the cut extent is
-the one the direction to the occluder leaves the footprint rectangle through. Where our pixels along the
-edge have depth, they must be of our top face (an occluder that borders only our side faces hides
-nothing the footprint is measured on); where they have none (the occluder's depth shadow), it is a cut. An object resting on
-this one (its footprint over ours) is no occluder: grounding already extends a support's footprint
-under what it carries. Execution never closes the fingers across a cut extent.
+touches the mask (or all but: the flying pixels of a depth jump are in neither), stands taller than this
+one's top (a lower one hides sides only, never the top face the footprint is measured on) and is nearer to
+the camera where the two masks meet; the cut extent is the one the direction to the occluder leaves the
+footprint rectangle through. Where our pixels along the edge have depth, they must be of our top face (an
+occluder that borders only our side faces hides nothing the footprint is measured on); where they have
+none (the occluder's depth shadow), it is a cut. An object resting on this one (its footprint over ours)
+is no occluder: grounding already extends a support's footprint under what it carries. Grasping closes
+the fingers across a cut extent only when no grasp across the other is clear.
 """
 
 from __future__ import annotations
@@ -77,8 +78,9 @@ def footprint_cuts(items: Sequence[tuple[Measure | None, Segment]], depth_m: np.
             d_mine = depth_m[win][band_mine]
             d_theirs, d_mine = d_theirs[np.isfinite(d_theirs)], d_mine[np.isfinite(d_mine)]
             if d_mine.size < 3:  # our side of the edge lies in the occluder's depth shadow: our nearer part
-                d_mine = own[np.isfinite(own)] if (own := depth_m[win][mine]).size else own
-                d_mine = np.array([np.percentile(d_mine, 10)]) if d_mine.size >= 3 else d_mine
+                own = depth_m[win][mine]
+                own = own[np.isfinite(own)]
+                d_mine = np.array([np.percentile(own, 10)]) if own.size >= 3 else own
             else:
                 # What borders it on our side: the top face (cut) or only side faces under it (not).
                 h_mine = heights[win][band_mine]

@@ -25,6 +25,7 @@ from plantorv.model.frame import RGBDFrame
 from plantorv.model.mask import RLEMask
 from plantorv.model.scene import ImageSize, ObjectAttributes, Plane, Provenance, Scene, SceneObject
 from plantorv.perception.base import Annotation, BackendOptions, FrameContext, Segment
+from plantorv.perception.coincident import coincident
 from plantorv.perception.filters import FilterConfig, apply_filters
 from plantorv.perception.grounding import DEPTH_METHODS, Grounded, ground
 from plantorv.perception.hollow import mark_hollow
@@ -128,7 +129,9 @@ def perceive(
             if len(anns) != len(kept):
                 raise PerceptionError(f"annotator {annotator!r} returned {len(anns)} annotations for {len(kept)} masks")
             grounded = ground(ctx, kept, depth_method, h)
-            objects = [_scene_object(i, s, a, g) for i, (s, a, g) in enumerate(zip(kept, anns, grounded, strict=True))]
+            keep = coincident(grounded, [_confidence(a, g) for a, g in zip(anns, grounded, strict=True)],
+                              [s.kind_hint == "tray" or a.shape == "tray" for s, a in zip(kept, anns, strict=True)])
+            objects = [_scene_object(n, kept[i], anns[i], grounded[i]) for n, i in enumerate(keep)]
     c = frame.rig.color
     dcam = frame.rig.depth_camera
     prov = Provenance(
@@ -154,6 +157,10 @@ def perceive(
         raise PerceptionError(f"the perception result is not a valid scene: {exc}") from exc
 
 
+def _confidence(ann: Annotation, g: Grounded) -> float:
+    return float(min(1.0, max(0.0, min(g.confidence, ann.confidence) if ann.confidence is not None else g.confidence)))
+
+
 def _scene_object(i: int, seg: Segment, ann: Annotation, g: Grounded) -> SceneObject:
     return SceneObject(
         id=f"obj_{i + 1}",
@@ -173,7 +180,7 @@ def _scene_object(i: int, seg: Segment, ann: Annotation, g: Grounded) -> SceneOb
         footprint_cut=g.footprint_cut,
         grasp_px=g.grasp_px,
         grasp_depth_mm=g.grasp_depth_mm,
-        confidence=float(min(1.0, max(0.0, min(g.confidence, ann.confidence) if ann.confidence is not None else g.confidence))),
+        confidence=_confidence(ann, g),
         label_hint=seg.label_hint,
         mask=RLEMask.encode(seg.mask),
     )

@@ -9,11 +9,13 @@ objects"), instead of failing at the last place with "no free spot". An object w
 partly out of sight (its measured footprint is at least the upper one's): it is taken to fit, and
 checked again once a photo shows it uncovered.
 
-What stays: every object in the tray that the goal does not send elsewhere, except, in a tray that
-starts full, the graspable ones the goal says nothing of (planning sets those aside on the table to make
-room, as it does for ``room(T)``). When what enters does not fit beside what stays, the graspable objects
-the goal names nowhere leave too, largest first and as few as make room: :func:`check_capacity` returns
-their ``on_table`` atoms for the goal (the caller adds them and says so) rather than refusing. Trays whose
+What stays: every object in the tray that the goal does not send elsewhere. When what enters does not fit
+beside what stays, the graspable objects the goal names nowhere leave, largest first and as few as make
+room: :func:`check_capacity` returns their ``on_table`` atoms for the goal (the caller adds them and says
+so) rather than refusing — the plan is told which, instead of juggling any resident out and back in. A
+tray that takes all that enters beside everything in it now, whichever grasp carries each object, has
+room for the plan (:func:`make_room` adds ``room(T)``: the state's room is judged for the scene's largest objects).
+Trays whose
 turn is unknown (no base-frame outline) are not checked here; ``room(T)`` and execution still are.
 """
 
@@ -48,10 +50,12 @@ def _area(o: SceneObject) -> float:
     return fp[0] * fp[1] if fp is not None else 0.0
 
 
-def fits(tray: SceneObject, entering: Sequence[SceneObject], obstacles: Sequence[tuple[SceneObject, str]]
-         ) -> list[SceneObject] | None:
+def fits(tray: SceneObject, entering: Sequence[SceneObject], obstacles: Sequence[tuple[SceneObject, str]],
+         every_grip: bool = False) -> list[SceneObject] | None:
     """The entering objects the tray's floor takes, put down largest first (None: the tray's outline is
-    unknown). ``obstacles``: what stays in or near the tray, with each one's kind."""
+    unknown). ``obstacles``: what stays in or near the tray, with each one's kind. An object is taken when
+    a spot is found for one of the grasps execution may take (:func:`spots.grips`), or with ``every_grip``
+    for each of them (execution chooses the grasp at the pick, before it looks for the spot)."""
     if tray.position_base_m is None or tray.footprint_m is None or tray.footprint_yaw_rad is None or tray.size_m is None:
         return None
     (x, y, z), h = tray.position_base_m, tray.size_m[2]
@@ -66,8 +70,9 @@ def fits(tray: SceneObject, entering: Sequence[SceneObject], obstacles: Sequence
             taken.append(e)  # no outline to pack: leave it to execution
             continue
         height = float(e.size_m[2]) if e.size_m is not None else None
-        placed = next((p for grip in spots.grips(fp) if (p := spots.tray_spot(t, floor_z, obs, fp, height, grip))), None)
-        if placed is None:
+        found = [spots.tray_spot(t, floor_z, obs, fp, height, grip) for grip in spots.grips(fp)]
+        placed = next((p for p in found if p is not None), None)
+        if placed is None or every_grip and None in found:
             continue
         taken.append(e)
         body = Footprint(placed.x, placed.y, fp[0] / 2.0, fp[1] / 2.0, placed.object_yaw, False)
@@ -78,6 +83,12 @@ def fits(tray: SceneObject, entering: Sequence[SceneObject], obstacles: Sequence
 def check_capacity(scene: Scene, state: SymbolicState, goal: Sequence[Atom]) -> list[Atom]:
     """Raise a one-line :class:`GoalError` when a tray cannot hold what the goal sends into it; return the
     ``on_table`` atoms of the objects that must first leave a tray to make room (see the module text)."""
+    return _judge(scene, state, goal)[0]
+
+
+def _judge(scene: Scene, state: SymbolicState, goal: Sequence[Atom]) -> tuple[list[Atom], set[str]]:
+    """:func:`check_capacity`'s atoms, and the trays whose floor was seen to take all that enters it beside
+    everything in it now, with nothing set aside."""
     by_sym = {o.symbol: o for o in state.objects}
     by_id = {so.id: so for so in scene.objects}
     scene_of = {o.symbol: by_id[o.scene_id] for o in state.objects if o.scene_id in by_id}
@@ -88,6 +99,7 @@ def check_capacity(scene: Scene, state: SymbolicState, goal: Sequence[Atom]) -> 
             bound.setdefault(a.args[1], []).append(a.args[0])
     placed_by_goal = {a.args[0] for a in goal if a.predicate in ("in", "on", "on_table", "at_region")}
     aside: list[Atom] = []
+    roomy: set[str] = set()
     # An object that carries another is partly out of sight: its footprint is the one above it at least,
     # and may be far smaller. It is taken to fit until it is seen (the loop re-checks after each photo).
     carrying = {a.args[1] for a in state.atoms if a.predicate == "on"}
@@ -95,12 +107,9 @@ def check_capacity(scene: Scene, state: SymbolicState, goal: Sequence[Atom]) -> 
         tray = scene_of[tray_sym]
         hidden = {s for s in entering if s in carrying}
         inside = [a.args[0] for a in state.atoms if a.predicate == "in" and a.args[1] == tray_sym]
-        # Everything in it that the goal does not send elsewhere stays, except that planning sets aside
-        # the graspable ones the goal says nothing of when the tray starts full (no room(T)).
-        full = Atom(predicate="room", args=(tray_sym,)) not in have
+        # Everything in it that the goal does not send elsewhere stays ...
         staying = [s for s in inside if s not in entering
-                   and (Atom(predicate="in", args=(s, tray_sym)) in goal
-                        or s not in placed_by_goal and not (full and by_sym[s].graspable))]
+                   and (Atom(predicate="in", args=(s, tray_sym)) in goal or s not in placed_by_goal)]
         # Of those, the graspable ones the goal names nowhere may leave too, largest first, as few as make room.
         movable = sorted((s for s in staying if s in scene_of and s not in placed_by_goal and by_sym[s].graspable
                           and Atom(predicate="in", args=(s, tray_sym)) not in goal), key=lambda s: -_area(scene_of[s]))
@@ -114,6 +123,8 @@ def check_capacity(scene: Scene, state: SymbolicState, goal: Sequence[Atom]) -> 
                 left_out, got = left2, [*got2, *(scene_of[s] for s in hidden)]
         if got is None or len(got) >= len(entering):
             aside += [Atom(predicate="on_table", args=(s,)) for s in left_out]
+            if got is not None and not left_out and not hidden and room.surely_fits(entering):
+                roomy.add(tray_sym)
             continue
         left = sorted(s for s in entering if scene_of[s] not in got)
         raise GoalError(
@@ -122,7 +133,7 @@ def check_capacity(scene: Scene, state: SymbolicState, goal: Sequence[Atom]) -> 
             f"{' beside what stays in it (' + ', '.join(sorted(kept)) + ')' if kept else ''}; {', '.join(left)} would not fit — "
             "name another tray for them, or clear it first"
         )
-    return aside
+    return aside, roomy
 
 
 @dataclass(frozen=True)
@@ -151,6 +162,16 @@ class _Room:
                 return left_out, kept, got
             left_out.append(self.movable[len(left_out)])
 
+    def surely_fits(self, entering: list[str]) -> bool:
+        """Whether the floor takes all of ``entering`` beside everything in the tray now (the plan may put
+        them in before a resident that the goal sends elsewhere leaves), whichever grasp carries each."""
+        there = [s for s in self.inside if s not in entering]
+        near = _near(self.scene, self.tray, {self.scene_of[s].id for s in self.entering} | {self.tray.id}
+                     | {self.scene_of[s].id for s in self.inside})
+        obstacles = [(self.scene_of[s], self.by_sym[s].type) for s in there if s in self.scene_of] + near
+        got = fits(self.tray, [self.scene_of[s] for s in entering], obstacles, every_grip=True)
+        return got is not None and len(got) >= len(entering)
+
 
 def _near(scene: Scene, tray: SceneObject, skip: set[str]) -> list[tuple[SceneObject, str]]:
     """Objects outside the tray whose outline comes within :data:`NEAR_M` of its box (fingers reach over
@@ -175,7 +196,15 @@ def make_room(scene: Scene, state: SymbolicState, goal: Goal) -> tuple[SymbolicS
     set-aside atoms of :func:`check_capacity` in the goal (a note names each object that leaves a tray to
     make room) and those trays without ``room(T)`` in the state — one free spot is not room for all that
     enters, so the plan takes the set-aside objects out before it puts anything in."""
-    aside = [a for a in check_capacity(scene, state, goal.atoms) if a not in goal.atoms]
+    judged, roomy = _judge(scene, state, goal.atoms)
+    aside = [a for a in judged if a not in goal.atoms]
+    # room(T) is judged for the scene's largest objects; a tray that takes what this goal sends into it
+    # (all it accepts) beside everything in it now has room for the plan, or the engine juggles residents out
+    # and back in to "make" room, and the ones it puts back find the spots taken.
+    opened = [Atom(predicate="room", args=(t,)) for t in sorted(roomy) if Atom(predicate="room", args=(t,)) not in state.atoms]
+    if opened:
+        log.info("room measured for what enters: %s", ", ".join(a.args[0] for a in opened))
+        state = state.model_copy(update={"atoms": (*state.atoms, *opened)})
     if not aside:
         return state, goal
     where = {a.args[0]: a.args[1] for a in state.atoms if a.predicate == "in"}

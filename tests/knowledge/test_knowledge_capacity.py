@@ -145,3 +145,59 @@ def test_room_is_made_for_a_carrier_as_measured() -> None:
     assert any(a.predicate == "on" and a.args[1] == "green_block_1" for a in state.atoms), state.atoms
     goal = parse_instruction("put the green blocks in the red tray", state)
     assert check_capacity(sc, state, goal.atoms) == [Atom(predicate="on_table", args=("white_block_1",))]
+
+
+def _full_for_the_largest(white_x: float = 0.30) -> Any:
+    """A red tray whose white block leaves no spot for the scene's largest block (a 58 mm green one), but
+    room for the small red one the goal sends there."""
+    return scene_from_dict(scene([
+        _turned_tray("t", "red", (0.30, 0.20)), tray("u", "blue", (0.30, -0.22)),
+        block("w", "white", (white_x, 0.20), bottom=0.005, size=CUBE),
+        block("g", "green", (0.15, 0.0), size=(0.058, 0.058, 0.05)),
+        block("p", "red", (0.20, 0.0), size=(0.032, 0.032, 0.03))]))
+
+
+def test_a_tray_with_room_for_what_the_goal_sends_has_room_in_the_plans_state() -> None:
+    """Seed 5083 of the varied soak: room(T) is judged for the scene's largest objects, so a tray that
+    takes the one block the goal sends it started "full"; LPG took a resident out and back to make room,
+    and the block it put back found its spot taken. The packing of what really enters says there is room."""
+    sc = _full_for_the_largest()
+    state = build_state(sc)
+    room = Atom(predicate="room", args=("red_tray",))
+    assert not state.holds(room)
+    goal = parse_instruction("put the red block in the red tray", state)
+    plan_state, roomy = make_room(sc, state, goal)
+    assert plan_state.holds(room) and roomy.atoms == goal.atoms
+    # What does not fit beside the white block still finds the tray without room.
+    big = parse_instruction("put the green block in the red tray", state)
+    plan_big, roomy_big = make_room(sc, state, big)
+    assert not plan_big.holds(room) and roomy_big.atoms[-1] == Atom(predicate="on_table", args=("white_block",))
+
+
+def test_the_plan_puts_the_block_straight_in_when_it_fits() -> None:
+    from plantorv.planning import engines
+    from plantorv.planning.solve import plan_goal
+
+    if not engines.installed("lpg"):
+        pytest.skip("lpg is not installed")
+    sc = _full_for_the_largest()
+    state = build_state(sc)
+    plan_state, goal = make_room(sc, state, parse_instruction("put the red block in the red tray", state))
+    plan = plan_goal(plan_state, goal, planner="lpg", timeout_s=20)
+    moved = [a.parameters[1] for a in plan.actions]
+    assert moved and set(moved) == {"red_block"}, [(a.name, a.parameters) for a in plan.actions]  # the white block stays
+
+
+def test_a_resident_the_goal_sends_elsewhere_still_takes_its_room_until_it_leaves() -> None:
+    """Seed 5163: the red block the goal sends out of the white tray was left out of the room judgement,
+    so the tray got room(T) and the plan put the white box in first, where the red block still stood."""
+    sc = scene_from_dict(scene([
+        _turned_tray("t", "red", (0.30, 0.20)), tray("u", "blue", (0.30, -0.22)),
+        block("w", "white", (0.30, 0.20), bottom=0.005, size=(0.12, 0.07, 0.04)),
+        block("p", "red", (0.20, 0.0), size=(0.032, 0.032, 0.03))]))
+    state = build_state(sc)
+    room = Atom(predicate="room", args=("red_tray",))
+    goal = parse_instruction("put the red block in the red tray and the white block in the blue tray", state)
+    assert Atom(predicate="in", args=("white_block", "blue_tray")) in goal.atoms
+    plan_state, _ = make_room(sc, state, goal)
+    assert not plan_state.holds(room)  # the white block is in the way until the plan takes it out

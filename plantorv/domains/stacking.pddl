@@ -6,6 +6,8 @@
 ;; Durations are static functions computed by plantorv from the metric positions (see
 ;; plantorv/planning/durations.py): picks are approach + grasp + retreat, places add the path length /
 ;; speed from the block's spot to the target; every duration is in [2, 30].
+;; A block goes onto another only where the goal puts it (stackable, static): setting one aside is a
+;; put_down, never a parking on another block that a later step undoes.
 (define (domain stacking)
   (:requirements :strips :typing :durative-actions :numeric-fluents)
   (:types arm block)
@@ -16,6 +18,7 @@
     (free ?a - arm)                     ; the arm holds nothing and is idle
     (holding ?a - arm ?x - block)       ; the arm holds ?x
     (graspable ?x - block)              ; static: the gripper can hold ?x
+    (stackable ?x - block ?y - block)   ; static: the goal puts ?x on ?y
     (reaches ?a - arm ?x - block))      ; static: ?a reaches the table spot of ?x's stack
   (:functions
     (pick_time ?x - block)
@@ -48,7 +51,8 @@
   (:durative-action stack
     :parameters (?a - arm ?x - block ?y - block)
     :duration (= ?duration (stack_time ?x ?y))
-    :condition (and (at start (holding ?a ?x)) (at start (clear ?y)) (at start (reaches ?a ?y)))
+    :condition (and (at start (holding ?a ?x)) (at start (clear ?y)) (at start (reaches ?a ?y))
+                    (at start (stackable ?x ?y)))
     :effect (and (at start (not (holding ?a ?x))) (at start (not (clear ?y)))
                  (at end (on ?x ?y)) (at end (clear ?x)) (at end (free ?a))))
 )

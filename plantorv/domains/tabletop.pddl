@@ -11,6 +11,8 @@
 ;; plantorv/planning/durations.py); every duration is in [2, 30].
 ;; Accepts: a tray the goal sends objects into takes only those and what is in it already; a plan never
 ;; parks another object there (an engine would, to set a block aside, and fill the tray it must fill).
+;; Stackable: an item goes onto another only where the goal puts it (stackable, static); setting one aside
+;; is a put_down (an engine would park it on another block, and undo that later).
 ;; Room: put_in_tray needs (room ?t): the tray has a free spot for one more object and the fingers
 ;; (measured by plantorv/knowledge/spots.py). pick_from_tray always frees a spot, so it adds (room ?t).
 ;; Putting in does not delete (room ?t): that is optimistic (the tray is assumed to have room for the next
@@ -38,6 +40,7 @@
     (region_free ?r - region)                 ; no arm is working over the region
     (room ?t - tray)                          ; the tray has a free spot for one more object
     (accepts ?t - tray ?o - item)             ; static: ?o may be put in ?t (see Accepts above)
+    (stackable ?x - item ?y - item)           ; static: the goal puts ?x on ?y (see Stackable above)
     (graspable ?o - item)                     ; static: the gripper can hold ?o
     (grip_free ?o - item)                     ; the open fingers can reach ?o between its neighbours
     (frees ?n - item ?o - item)               ; with ?n moved away, ?o has a clear grasp
@@ -140,7 +143,8 @@
   (:durative-action stack
     :parameters (?a - arm ?x - item ?y - item)
     :duration (= ?duration (stack_time ?x ?y))
-    :condition (and (at start (holding ?a ?x)) (at start (clear ?y)) (at start (reaches ?a ?y)))
+    :condition (and (at start (holding ?a ?x)) (at start (clear ?y)) (at start (reaches ?a ?y))
+                    (at start (stackable ?x ?y)))
     :effect (and (at start (not (holding ?a ?x))) (at start (not (clear ?y)))
                  (at end (on ?x ?y)) (at end (clear ?x)) (at end (free ?a))))
 

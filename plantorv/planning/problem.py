@@ -125,6 +125,10 @@ def build_problem(task: Task, domain: str) -> Any:
             for s in task.items:
                 if t not in bound or s in bound[t]:
                     true("accepts", t, s)
+    if "stackable" in fluents:  # onto another item only where the goal puts it (the domains' Stackable)
+        for g in task.goal:
+            if g.predicate == "on" and g.args[0] in objs and g.args[1] in objs:
+                true("stackable", g.args[0], g.args[1])
     for arm in task.arms:
         true("free", arm.symbol)
     _reach_facts(task, domain, true)

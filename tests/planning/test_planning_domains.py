@@ -91,3 +91,19 @@ def test_planning_fast_reader_rejects_what_it_does_not_support(bad: str) -> None
 
     with pytest.raises((ValueError, AssertionError)):
         read_domain(bad)
+
+
+@pytest.mark.parametrize("maker", [scenes.colors, lambda: scenes.tower(6)])
+def test_planning_an_item_goes_onto_another_only_where_the_goal_puts_it(maker) -> None:  # type: ignore[no-untyped-def]
+    """Seed 5083 of the varied soak: LPG parked a block on another in a tray and undid it later (16 actions
+    for 6 moves); a block set aside goes on the table."""
+    st, g = maker()
+    _, dom, problem = prepare(st, g)
+    stackable = {tuple(str(a) for a in k.args) for k, v in problem.initial_values.items()
+                 if k.is_fluent_exp() and k.fluent().name == "stackable" and v.bool_constant_value()}
+    assert stackable == {a.args for a in g.atoms if a.predicate == "on"}
+    from plantorv.planning.solve import plan_goal
+
+    plan = plan_goal(st, g, planner="lpg", timeout_s=30)
+    stacked = {tuple(a.parameters[1:]) for a in plan.actions if a.name == "stack"}
+    assert stacked == stackable, (dom, [(a.name, a.parameters) for a in plan.actions])

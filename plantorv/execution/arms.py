@@ -52,9 +52,14 @@ def arm_bases(plan: Plan) -> dict[str, Transform]:
 
 
 def sim_robots(plan: Plan, world: World, limits: SafetyLimits | None = None) -> dict[str, Robot]:
-    """One kinematic UR3 per arm of the plan, all acting on the same world."""
+    """One kinematic UR3 per arm of the plan, all acting on the same world, each stopping when its body
+    touches another's."""
     from plantorv.execution.sim_robot import SimRobot
 
     bases = arm_bases(plan)
-    return {arm: SimRobot(world, limits, T_world_base=None if t == Transform.identity() else t)
+    bots = {arm: SimRobot(world, limits, T_world_base=None if t == Transform.identity() else t)
             for arm, t in bases.items()}
+    for arm, bot in bots.items():
+        bot.name_in_plan = arm
+        bot.peers = tuple(b for a, b in bots.items() if a != arm)
+    return {a: b for a, b in bots.items()}

@@ -13,6 +13,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Literal
 
+from plantorv.execution.interlock import Interlock
 from plantorv.execution.motion import MotionConfig
 from plantorv.execution.primitives import Primitive
 from plantorv.execution.robot import Robot
@@ -59,6 +60,7 @@ class ExecContext:
     records: dict[int, ActionRecord] = field(default_factory=dict)
     clock: Callable[[], float] = time.monotonic
     held: dict[str, str] = field(default_factory=dict)  # arm → the object its closed gripper holds
+    interlock: Interlock | None = None  # two or more arms: the shared space (see execution.interlock)
 
     def robot_for(self, arm: str) -> Robot | None:
         return self.robots.get(arm)

@@ -7,12 +7,14 @@ next tick. Halting a running motion (timeout, guard, a failed sibling branch) st
 
 from __future__ import annotations
 
+import numpy as np
 import py_trees
 from py_trees.common import Access, Status
 
 from plantorv.errors import PlantorvError
 from plantorv.execution import primitives
 from plantorv.execution.context import ActionRecord, ExecContext
+from plantorv.execution.interlock import Interlock
 from plantorv.execution.motion import for_arm
 from plantorv.execution.poses import Waypoint
 from plantorv.execution.primitives import Primitive
@@ -22,6 +24,8 @@ from plantorv.model.plan import MotionStep, PlanAction
 from plantorv.model.symbolic import Atom
 
 log = get_logger("execution")
+
+TUCKED_M = 0.02  # an arm this close to its tucked spot has no way left to make
 
 
 def atoms_text(atoms: tuple[Atom, ...] | list[Atom]) -> str:
@@ -119,10 +123,12 @@ class RunMotion(py_trees.behaviour.Behaviour):
         self._queue: list[Waypoint] = []
         self._current: Waypoint | None = None
         self._primitive: Primitive | None = None
+        self._parked = False
 
     def initialise(self) -> None:
         self._steps = list(self.action.steps)
         self._queue, self._current, self._primitive = [], None, None
+        self._parked = False
         self.record.status = "running"
         self.record.started_s = self.ctx.clock()
 
@@ -133,6 +139,8 @@ class RunMotion(py_trees.behaviour.Behaviour):
         robot = self.ctx.robot_for(self.record.arm)
         if robot is not None:
             robot.stop()
+        if self.ctx.interlock is not None:
+            self.ctx.interlock.ended(self.record.arm)
         self._current = None
         return Status.FAILURE
 
@@ -177,8 +185,18 @@ class RunMotion(py_trees.behaviour.Behaviour):
         return True
 
     def _issue_next(self, robot: Robot) -> Status:
+        lock = self.ctx.interlock if self.ctx.interlock is not None and self.ctx.interlock.active else None
+        if not self._queue and not self._steps and lock is not None and not self._parked and self._primitive is not None \
+                and self.ctx.belief is not None:
+            # Out of the shared space until the arm's next action (or for good).
+            self._parked = True
+            cfg = for_arm(self.ctx.motion, robot.limits, robot.T_world_base)
+            tuck = lock.tuck_xy(self.record.arm, cfg.shoulder_xy_m, cfg.reach_min_m)
+            self._queue = primitives.park(self.ctx.belief, self._primitive.end_pose, tuck, cfg)
         if not self._queue:
             if not self._steps:
+                if lock is not None:
+                    lock.ended(self.record.arm)
                 self.feedback_message = "done"
                 return Status.SUCCESS
             if self.ctx.belief is None:
@@ -192,6 +210,19 @@ class RunMotion(py_trees.behaviour.Behaviour):
             self.record.primitives.append(self._primitive)
             self._queue = list(self._primitive.waypoints)
         wp = self._queue.pop(0)
+        if wp.kind == "move" and lock is not None:
+            assert wp.pose is not None
+            other = lock.blocker(self.record.arm, wp.pose)
+            if other is not None and wp.name != "make way" and lock.way_back(self.record.arm) and self.ctx.belief is not None \
+                    and (back := self._make_way(robot, lock)):
+                self._queue = [*back, wp, *self._queue]
+                wp = self._queue.pop(0)
+                assert wp.pose is not None
+                other = lock.blocker(self.record.arm, wp.pose)
+            if other is not None:
+                self._queue.insert(0, wp)
+                self.feedback_message = f"waiting for {other} to clear the way"
+                return Status.RUNNING
         self._current = wp
         self.feedback_message = f"{wp.name} ({self._primitive.kind if self._primitive else ''})"
         if wp.kind == "move":
@@ -202,6 +233,22 @@ class RunMotion(py_trees.behaviour.Behaviour):
             robot.gripper_move(wp.width_m, speed=0.5, force=0.3)
         return Status.RUNNING
 
+    def _make_way(self, robot: Robot, lock: Interlock) -> list[Waypoint]:
+        """To the arm's tucked spot and back to here (two arms each waiting for the other to move); nothing
+        when it is there already."""
+        assert self.ctx.belief is not None
+        cfg = for_arm(self.ctx.motion, robot.limits, robot.T_world_base)
+        here = robot.tcp_pose()
+        tuck = lock.tuck_xy(self.record.arm, cfg.shoulder_xy_m, cfg.reach_min_m)
+        if float(np.hypot(here.position_m[0] - tuck[0], here.position_m[1] - tuck[1])) < TUCKED_M:
+            return []
+        out = primitives.park(self.ctx.belief, here, tuck, cfg)
+        last = out[-1].pose
+        assert last is not None
+        back = primitives.park(self.ctx.belief, last, (float(here.position_m[0]), float(here.position_m[1])), cfg)[1:]
+        log.info("%s makes way for the arm waiting for it", self.record.arm)
+        return [w.model_copy(update={"name": "make way"}) for w in (*out, *back, Waypoint(name="make way", kind="move", pose=here))]
+
     def terminate(self, new_status: Status) -> None:
         # Preempted (timeout, guard, failed sibling) while a command is in flight: stop the arm.
         if new_status == Status.INVALID and self._current is not None:
@@ -209,6 +256,8 @@ class RunMotion(py_trees.behaviour.Behaviour):
             if robot is not None:
                 robot.stop()
             self._current = None
+        if new_status == Status.INVALID and self.ctx.interlock is not None:
+            self.ctx.interlock.ended(self.record.arm)
 
 
 class _Failure(PlantorvError):

@@ -233,6 +233,18 @@ def preview(belief: Belief, steps: list[MotionStep] | tuple[MotionStep, ...], st
     return out
 
 
+def park(belief: Belief, start: TcpPose, home_xy: tuple[float, float], cfg: MotionConfig) -> list[Waypoint]:
+    """Back over ``home_xy`` at transit height, round the shoulder and over what stands on the way: an arm
+    of a multi-arm plan leaves the shared space between its actions (execution.interlock)."""
+    sx, sy = _xy(start)
+    yaw = _yaw_of(start)
+    pts, height = plan_traverse(belief, (sx, sy), home_xy, None, cfg)
+    z = max(cfg.transit_z_m, height)
+    return [Waypoint(name="rise", kind="move", pose=TcpPose.top_down(sx, sy, z, yaw)),
+            *(Waypoint(name="via", kind="move", pose=TcpPose.top_down(x, y, z, yaw)) for x, y in pts[1:-1]),
+            Waypoint(name="park", kind="move", pose=TcpPose.top_down(home_xy[0], home_xy[1], z, yaw))]
+
+
 def home_pose(cfg: MotionConfig, x: float = 0.25, y: float = 0.0) -> TcpPose:
     """Where the tool waits: over the table in front of the robot, at transit height."""
     return TcpPose.top_down(x, y, cfg.transit_z_m, 0.0)

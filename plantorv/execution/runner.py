@@ -17,6 +17,7 @@ from plantorv.errors import ExecutionError
 from plantorv.execution import primitives
 from plantorv.execution.compiler import CompiledTree, compile_plan, default_arm, execution_order
 from plantorv.execution.context import ActionRecord, ExecContext, new_namespace
+from plantorv.execution.interlock import Interlock
 from plantorv.execution.motion import MotionConfig
 from plantorv.execution.primitives import Primitive
 from plantorv.execution.recovery import set_down_all
@@ -124,6 +125,7 @@ def execute_plan(
     ctx = ExecContext(
         namespace=new_namespace(), robots=robots, belief=belief, motion=motion or MotionConfig(),
         speed_m_s=speed, accel_m_s2=accel, clock=clock_robot.clock,
+        interlock=Interlock(robots, (motion or MotionConfig()).tcp_offset_m) if len(robots) > 1 else None,
     )
     compiled = compile_plan(plan, ctx)
     tree = py_trees.trees.BehaviourTree(compiled.root)

@@ -28,6 +28,7 @@ from plantorv.execution.robot import (
     Robot,
 )
 from plantorv.execution.safety import SafetyLimits
+from plantorv.geometry import arm_body
 from plantorv.logs import get_logger
 from plantorv.model.transform import Transform
 from plantorv.sim.world import World
@@ -82,6 +83,9 @@ class SimRobot(Robot):
         self._held_yaw_offset = 0.0
         self._held_shift = 0.0
         self._fault: str | None = None
+        self.name_in_plan = "arm"
+        # The other arms on the same table (sim_robots sets them): a body touching one is a protective stop.
+        self.peers: tuple[SimRobot, ...] = ()
 
     @classmethod
     def from_spec(cls, rest: str, *, world: World | None = None, limits: SafetyLimits | None = None) -> SimRobot:
@@ -117,7 +121,7 @@ class SimRobot(Robot):
             self._q = qs[k] + (u - k) * (qs[k + 1] - qs[k])
             if self._t >= t1:
                 self._q, self._seg = qs[-1].copy(), None
-            hit = self._finger_collision()
+            hit = self._finger_collision() or self._arm_collision()
             if hit is not None:
                 # What a real arm does on contact: a protective stop where it is.
                 self._seg, self._fault = None, hit
@@ -205,6 +209,23 @@ class SimRobot(Robot):
                 floor = obj.surface_z if obj.kind == "tray" and fp.shrunk(obj.wall_m).contains_point(x, y) else obj.top_z
                 if obj.z - 1e-6 <= z < floor - 1e-3:
                     return f"a finger hit {obj.id!r} at ({x:.3f}, {y:.3f}, {z:.3f})"
+        return None
+
+    def body(self) -> list[arm_body.Capsule]:
+        """The arm and gripper as capsules in the world frame, where they are now."""
+        base = np.eye(4) if self.T_world_base is None else self.T_world_base.matrix()
+        return arm_body.arm_capsules(self._q, base, float(self._tool[2, 3]))
+
+    def _arm_collision(self) -> str | None:
+        """The other arm this one's body has run into, if any."""
+        if not self.peers:
+            return None
+        mine = self.body()
+        for peer in self.peers:
+            gap, i, j = arm_body.clearance(mine, peer.body())
+            if gap < 0.0:
+                return (f"its {arm_body.PART_NAMES[i]} hit {peer.name_in_plan}'s {arm_body.PART_NAMES[j]} "
+                        f"(overlap {-gap * 1000:.0f} mm)")
         return None
 
     def _stop(self) -> None:

@@ -67,6 +67,35 @@ def arm_reaches(arm: Arm, p: Vec3 | None) -> bool:
     return arm.min_reach_m <= d <= arm.reach_m
 
 
+ZONE_SLACK_M = 0.08  # with several arms, a spot is worked by the arms at most this much further from it than the nearest
+
+
+def _zoned(reaches: dict[tuple[str, str], bool], arms: list[Arm], spot: dict[str, Vec3 | None],
+           goal: tuple[Atom, ...]) -> dict[tuple[str, str], bool]:
+    """Several arms: each works the spots on its side of the table (within :data:`ZONE_SLACK_M` of the
+    nearest arm that reaches them), not reaching in beside another arm's base, where the bodies would meet
+    whatever the timing (execution's interlock then only has to order the arms near the border). A goal
+    move that no arm could then make whole (a block on one side for a tray on the other) keeps every arm
+    that reaches both ends."""
+    if len(arms) < 2:
+        return reaches
+    out = dict(reaches)
+    for s, p in spot.items():
+        if p is None:
+            continue
+        near = [_dist(a.base_position_m, p) for a in arms if reaches[(a.symbol, s)]]
+        for a in arms:
+            if out[(a.symbol, s)] and near and _dist(a.base_position_m, p) > min(near) + ZONE_SLACK_M:
+                out[(a.symbol, s)] = False
+    for g in goal:
+        ends = [e for e in g.args if e in spot]
+        if len(ends) == 2 and not any(all(out[(a.symbol, e)] for e in ends) for a in arms):
+            for a in arms:
+                if all(reaches[(a.symbol, e)] for e in ends):
+                    out.update({(a.symbol, e): True for e in ends})
+    return out
+
+
 def _stack_closure(seed: set[str], on_pairs: list[tuple[str, str]]) -> set[str]:
     out = set(seed)
     changed = True
@@ -168,7 +197,7 @@ def build_task(state: SymbolicState, goal_atoms: tuple[Atom, ...], arms: list[Ar
     _check_located(items, init, objects)
 
     spot = _table_spots(items, trays, regs, init, objects, regions)
-    reaches = {(arm.symbol, s): arm_reaches(arm, spot[s]) for arm in arm_list for s in spot}
+    reaches = _zoned({(arm.symbol, s): arm_reaches(arm, spot[s]) for arm in arm_list for s in spot}, arm_list, spot, goal)
     solved_state = state.model_copy(update={"atoms": state.atoms + tuple(unlimited), "arms": tuple(arm_list)})
     task = Task(solved_state, goal, sorted(items), sorted(trays), sorted(regs), arm_list, init, spot, reaches,
                 leavers, sorted(set(full) & trays), hemmed, frees, opens)

@@ -46,8 +46,12 @@ def test_the_reassigned_plan_passes_val(tmp_path: Path) -> None:
 def test_an_arm_takes_only_the_moves_it_reaches() -> None:
     from plantorv.model.symbolic import Arm
 
-    # The second arm stands far out on the blue side: it reaches the blue tray and blocks, not the red tray.
+    # The second arm stands far out on the blue side: it reaches the blue tray and the blue blocks (on its
+    # side of the table), not the red tray.
     st, g = scenes.sort_trays(6, arms=(Arm(), Arm(symbol="arm2", base_position_m=(0.30, -0.62, 0.0), reach_m=0.7)))
+    st = st.model_copy(update={"objects": tuple(
+        o.model_copy(update={"position_m": (0.24 + 0.02 * i, -0.32, 0.02)}) if o.symbol.startswith("blue_block") else o
+        for i, o in enumerate(st.objects))})
     plan = plan_goal(st, g, planner="lpg", timeout_s=60)
     assert {a.arm for a in plan.actions if a.parameters[-1] == "red_tray"} == {"arm1"}
     assert "arm2" in {a.arm for a in plan.actions if a.parameters[-1] == "blue_tray"}
@@ -77,3 +81,21 @@ def test_one_arm_and_split_pick_place_domains_are_left_alone() -> None:
     _, _, problem2 = prepare(st, g, "tabletop", 2)
     winner2, _ = race(problem2, ["lpg"], 30.0, lambda o: True)
     assert ra.reassign(problem2, winner2.actions) == winner2.actions
+
+
+def test_with_two_arms_each_works_its_side_of_the_table() -> None:
+    """A block beside one arm's base is never the other arm's: reaching in there, its body would meet the
+    first arm's wherever that one waits (execution's interlock only orders arms near the border)."""
+    from plantorv.model.symbolic import Arm
+    from plantorv.planning.task import ZONE_SLACK_M, build_task
+
+    st, g = scenes.sort_trays(2, arms=(Arm(), Arm(symbol="arm2", base_position_m=(0.60, 0.0, 0.0))))
+    objs = [o.model_copy(update={"position_m": (0.16, -0.02, 0.02)}) if o.symbol == "red_block_0"
+            else o.model_copy(update={"position_m": (0.30, -0.02, 0.02)}) if o.symbol == "blue_block_1" else o
+            for o in st.objects]
+    task = build_task(st.model_copy(update={"objects": tuple(objs)}), g.atoms)
+    assert task.reaches[("arm1", "red_block_0")] and not task.reaches[("arm2", "red_block_0")]  # 0.16 vs 0.44 m
+    assert task.reaches[("arm1", "blue_block_1")] and task.reaches[("arm2", "blue_block_1")]  # the middle: either
+    assert ZONE_SLACK_M < 0.44 - 0.16
+    one = build_task(st.model_copy(update={"objects": tuple(objs), "arms": (Arm(),)}), g.atoms)
+    assert one.reaches[("arm1", "red_block_0")]

@@ -1,5 +1,5 @@
 """The user's own PDDL: `plantorv plan --domain D --problem P` on IPC-style problems (satellite, driverlog, rovers,
-blocksworld: tests/planning/ipc_style.py) against the engine run bare.
+depots, blocksworld: tests/planning/ipc_style.py) against the engine run bare.
 
 Ours: the whole command (read, ``either`` compiled, engine race in forked children, validation, ε-separation,
 plan JSON and plan text written), one process per problem. Peer: a minimal unified-planning script with the
@@ -64,7 +64,8 @@ def _case(d: Path, suite: str, size: int, repeat: int) -> tuple[float | None, fl
 def run(quick: bool = False) -> list[Row]:
     os.environ.setdefault("PYTHONWARNINGS", "ignore")
     sizes = {"satellite": [2, 8] if quick else [1, 5, 10, 15, 20], "driverlog": [2, 8] if quick else [1, 5, 10, 15, 20],
-             "rovers": [2, 8] if quick else [1, 5, 10, 15, 20], "blocksworld": [10, 30] if quick else [10, 20, 30, 40, 50]}
+             "rovers": [2, 8] if quick else [1, 5, 10, 15, 20],
+             "depots": [2, 8] if quick else [1, 5, 10, 15, 20], "blocksworld": [10, 30] if quick else [10, 20, 30, 40, 50]}
     repeat = 1 if quick else 3
     rows: list[Row] = []
     checked = valid = 0

@@ -3,7 +3,9 @@
 Written for plantorv in the shape of the IPC benchmarks a user might bring: classical 4-operator
 blocksworld, a temporal satellite domain (slew durations from functions), a temporal driverlog domain whose
 ``at`` takes ``(either truck driver package)`` and whose ``walk`` moves ``(either driver)``-typed agents, and a
-temporal rovers domain (navigate, sample soil, calibrate, take images, send data to the lander over one channel).
+temporal rovers domain (navigate, sample soil, calibrate, take images, send data to the lander over one channel)
+and a temporal depots domain (trucks between depots and distributors, hoists lifting crates off stacks on
+pallets, loading and unloading; a three-level type hierarchy).
 Each generator returns (domain text, problem text); ``size`` is the IPC problem number's scale.
 """
 
@@ -291,4 +293,79 @@ def rovers(size: int, seed: int = 0) -> tuple[str, str]:
     return ROVERS, problem
 
 
-SUITES = {"blocksworld": blocksworld, "satellite": satellite, "driverlog": driverlog, "rovers": rovers}
+DEPOTS = """(define (domain depots-time)
+  (:requirements :typing :durative-actions)
+  (:types place locatable - object
+          depot distributor - place
+          truck hoist surface - locatable
+          pallet crate - surface)
+  (:predicates (at ?x - locatable ?p - place) (on ?c - crate ?s - surface) (in ?c - crate ?t - truck)
+               (lifting ?h - hoist ?c - crate) (available ?h - hoist) (clear ?s - surface))
+  (:durative-action drive
+    :parameters (?t - truck ?from - place ?to - place)
+    :duration (= ?duration 10)
+    :condition (at start (at ?t ?from))
+    :effect (and (at start (not (at ?t ?from))) (at end (at ?t ?to))))
+  (:durative-action lift
+    :parameters (?h - hoist ?c - crate ?s - surface ?p - place)
+    :duration (= ?duration 1)
+    :condition (and (over all (at ?h ?p)) (at start (available ?h)) (at start (at ?c ?p)) (at start (on ?c ?s))
+                    (at start (clear ?c)))
+    :effect (and (at start (not (at ?c ?p))) (at start (lifting ?h ?c)) (at start (not (clear ?c)))
+                 (at start (not (available ?h))) (at start (clear ?s)) (at start (not (on ?c ?s)))))
+  (:durative-action drop
+    :parameters (?h - hoist ?c - crate ?s - surface ?p - place)
+    :duration (= ?duration 1)
+    :condition (and (over all (at ?h ?p)) (over all (at ?s ?p)) (over all (clear ?s)) (over all (lifting ?h ?c)))
+    :effect (and (at end (available ?h)) (at end (not (lifting ?h ?c))) (at end (at ?c ?p)) (at end (not (clear ?s)))
+                 (at end (clear ?c)) (at end (on ?c ?s))))
+  (:durative-action load
+    :parameters (?h - hoist ?c - crate ?t - truck ?p - place)
+    :duration (= ?duration 3)
+    :condition (and (over all (at ?h ?p)) (over all (at ?t ?p)) (over all (lifting ?h ?c)))
+    :effect (and (at end (not (lifting ?h ?c))) (at end (in ?c ?t)) (at end (available ?h))))
+  (:durative-action unload
+    :parameters (?h - hoist ?c - crate ?t - truck ?p - place)
+    :duration (= ?duration 4)
+    :condition (and (over all (at ?h ?p)) (over all (at ?t ?p)) (at start (available ?h)) (at start (in ?c ?t)))
+    :effect (and (at start (not (in ?c ?t))) (at start (not (available ?h))) (at start (lifting ?h ?c)))))
+"""
+
+
+def depots(size: int, seed: int = 0) -> tuple[str, str]:
+    """``size`` // 8 + 1 depots and ``size`` // 8 + 2 distributors, each with a hoist and a pallet, ``size`` // 4
+    more pallets, ``size`` // 10 + 2 trucks, ``size`` + 1 crates stacked at random on the pallets; goal: about
+    two thirds of the crates in other random stacks."""
+    rng = random.Random(seed * 1000 + size)
+    depots_ = [f"depot{i}" for i in range(size // 8 + 1)]
+    dists = [f"distributor{i}" for i in range(size // 8 + 2)]
+    places = depots_ + dists
+    trucks = [f"truck{i}" for i in range(size // 10 + 2)]
+    hoists = [f"hoist{i}" for i in range(len(places))]
+    pallets = [f"pallet{i}" for i in range(len(places) + size // 4)]
+    crates = [f"crate{i}" for i in range(size + 1)]
+    where = {p: places[i] if i < len(places) else rng.choice(places) for i, p in enumerate(pallets)}
+    init = [f"(at {t} {rng.choice(places)})" for t in trucks]
+    init += [f"(at {h} {p})" for h, p in zip(hoists, places, strict=True)] + [f"(available {h})" for h in hoists]
+    init += [f"(at {p} {where[p]})" for p in pallets]
+    top = {p: p for p in pallets}
+    for c in crates:
+        p = rng.choice(pallets)
+        init += [f"(at {c} {where[p]})", f"(on {c} {top[p]})"]
+        top[p] = c
+    init += [f"(clear {s})" for s in top.values()]
+    goal_top = {p: p for p in pallets}
+    goal = []
+    for c in rng.sample(crates, max(1, 2 * len(crates) // 3)):
+        p = rng.choice(pallets)
+        goal.append(f"(on {c} {goal_top[p]})")
+        goal_top[p] = c
+    objs = (f"{' '.join(depots_)} - depot {' '.join(dists)} - distributor {' '.join(trucks)} - truck "
+            f"{' '.join(hoists)} - hoist {' '.join(pallets)} - pallet {' '.join(crates)} - crate")
+    problem = (f"(define (problem depots-{size}-{seed}) (:domain depots-time)\n  (:objects {objs})\n"
+               f"  (:init {' '.join(init)})\n  (:goal (and {' '.join(goal)})))\n")
+    return DEPOTS, problem
+
+
+SUITES = {"blocksworld": blocksworld, "satellite": satellite, "driverlog": driverlog, "rovers": rovers,
+          "depots": depots}

@@ -30,7 +30,7 @@ def _val(domain: Path, problem: Path, plan: Path) -> bool | None:
     return None if r is None else r.returncode == 0
 
 
-@pytest.mark.parametrize(("suite", "size"), [("satellite", 3), ("driverlog", 4), ("rovers", 4)])
+@pytest.mark.parametrize(("suite", "size"), [("satellite", 3), ("driverlog", 4), ("rovers", 4), ("depots", 4)])
 def test_a_temporal_problem_plans_through_the_cli_with_every_output(tmp_path: Path, cli: Any, suite: str, size: int) -> None:
     d, p = _files(tmp_path, suite, size)
     r = cli("plan", "--domain", d, "--problem", p, "-o", tmp_path / "plan.json", "--pddl-plan", tmp_path / "plan.pddl",

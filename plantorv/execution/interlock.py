@@ -44,6 +44,7 @@ class Interlock:
         self.waiting: dict[str, str] = {}  # arm → the arm it waits for
         self._home: dict[str, TcpPose] = {}
         self.waits = 0  # moves held back, for the report
+        self._swept: dict[str, tuple[tuple[float, ...], list[arm_body.Capsule] | None]] = {}  # arm → (key, sweep)
 
     @property
     def active(self) -> bool:
@@ -107,7 +108,12 @@ class Interlock:
                 del self._flight[other]
         for a in self.robots:  # before any arm has moved: where each starts is where it makes way to
             self.home(a)
-        mine = self.sweep(arm, target)
+        # A waiting arm asks again every tick: its sweep is the same while it and its target stay put.
+        q = self._joints(arm)
+        key = (*target.T_base_tcp_ur, *(() if q is None else (round(float(v), 6) for v in q)))
+        cached = self._swept.get(arm)
+        mine = cached[1] if cached is not None and cached[0] == key else self.sweep(arm, target)
+        self._swept[arm] = (key, mine)
         if mine is None:
             return None
         for other in sorted(self.robots):

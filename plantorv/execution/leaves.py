@@ -124,11 +124,12 @@ class RunMotion(py_trees.behaviour.Behaviour):
         self._current: Waypoint | None = None
         self._primitive: Primitive | None = None
         self._parked = False
+        self._made_way = False
 
     def initialise(self) -> None:
         self._steps = list(self.action.steps)
         self._queue, self._current, self._primitive = [], None, None
-        self._parked = False
+        self._parked = self._made_way = False
         self.record.status = "running"
         self.record.started_s = self.ctx.clock()
 
@@ -213,8 +214,11 @@ class RunMotion(py_trees.behaviour.Behaviour):
         if wp.kind == "move" and lock is not None:
             assert wp.pose is not None
             other = lock.blocker(self.record.arm, wp.pose)
-            if other is not None and wp.name != "make way" and lock.way_back(self.record.arm) and self.ctx.belief is not None \
+            # Once per action: if the other arm still cannot pass with this one tucked, going back and forth
+            # would only keep both waiting.
+            if other is not None and not self._made_way and lock.way_back(self.record.arm) and self.ctx.belief is not None \
                     and (back := self._make_way(robot, lock)):
+                self._made_way = True
                 self._queue = [*back, wp, *self._queue]
                 wp = self._queue.pop(0)
                 assert wp.pose is not None
@@ -278,7 +282,9 @@ class ClockTimeout(py_trees.decorators.Decorator):
     def update(self) -> Status:
         if self.decorated.status == Status.RUNNING and self.ctx.clock() > self._deadline:
             self.feedback_message = "timed out"
-            self.record.fail(f"timed out after {self.duration_s:.1f} s (the action's budget)")
+            tip = self.decorated.tip()
+            doing = tip.feedback_message if tip is not None and tip.feedback_message.startswith("waiting for") else ""
+            self.record.fail(f"timed out after {self.duration_s:.1f} s (the action's budget)" + (f" {doing}" if doing else ""))
             self.decorated.stop(Status.INVALID)
             return Status.FAILURE
         return self.decorated.status

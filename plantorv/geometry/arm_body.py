@@ -58,16 +58,39 @@ def segment_distance(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndar
     return float(np.linalg.norm((p1 + d1 * s) - (p2 + d2 * t)))
 
 
+def _pair_distances(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> np.ndarray:
+    """:func:`segment_distance` for every pair of rows at once ((n, 3) arrays, the same n)."""
+    d1, d2, r = q1 - p1, q2 - p2, p1 - p2
+    a, e = np.einsum("ij,ij->i", d1, d1), np.einsum("ij,ij->i", d2, d2)
+    b, c, f = np.einsum("ij,ij->i", d1, d2), np.einsum("ij,ij->i", d1, r), np.einsum("ij,ij->i", d2, r)
+    eps = 1e-12
+    a_ok, e_ok = a > eps, e > eps
+    a_s, e_s = np.where(a_ok, a, 1.0), np.where(e_ok, e, 1.0)
+    denom = a * e - b * b
+    s = np.where(denom > eps, np.clip((b * f - c * e) / np.where(denom > eps, denom, 1.0), 0.0, 1.0), 0.0)
+    t = (b * s + f) / e_s
+    low, high = t < 0.0, t > 1.0
+    s = np.where(low, np.clip(-c / a_s, 0.0, 1.0), np.where(high, np.clip((b - c) / a_s, 0.0, 1.0), s))
+    t = np.clip(t, 0.0, 1.0)
+    # degenerate segments (points)
+    s = np.where(~a_ok, 0.0, np.where(~e_ok, np.clip(-c / a_s, 0.0, 1.0), s))
+    t = np.where(~e_ok, 0.0, np.where(~a_ok, np.clip(f / e_s, 0.0, 1.0), t))
+    diff = (p1 + d1 * s[:, None]) - (p2 + d2 * t[:, None])
+    return np.sqrt(np.einsum("ij,ij->i", diff, diff))
+
+
 def clearance(a: Sequence[Capsule], b: Sequence[Capsule]) -> tuple[float, int, int]:
     """The smallest gap between the surfaces of two capsule chains (negative: they overlap), and the
     indices of the two capsules that make it."""
-    best = (float("inf"), -1, -1)
-    for i, (p1, q1, r1) in enumerate(a):
-        for j, (p2, q2, r2) in enumerate(b):
-            gap = segment_distance(p1, q1, p2, q2) - r1 - r2
-            if gap < best[0]:
-                best = (gap, i, j)
-    return best
+    if not a or not b:
+        return float("inf"), -1, -1
+    pa, qa, ra = (np.array([c[k] for c in a], dtype=float) for k in range(3))
+    pb, qb, rb = (np.array([c[k] for c in b], dtype=float) for k in range(3))
+    n, m = len(a), len(b)
+    ii, jj = np.repeat(np.arange(n), m), np.tile(np.arange(m), n)
+    gaps = _pair_distances(pa[ii], qa[ii], pb[jj], qb[jj]) - ra[ii] - rb[jj]
+    k = int(np.argmin(gaps))
+    return float(gaps[k]), int(ii[k]), int(jj[k])
 
 
 PART_NAMES = ("base", "upper arm", "forearm", "wrist 1", "wrist 2", "wrist 3", "gripper")  # by capsule index

@@ -123,3 +123,13 @@ class _Inert(Interlock):
     @property
     def active(self) -> bool:
         return False
+
+
+def test_the_batched_clearance_matches_pair_by_pair_distances() -> None:
+    rng = np.random.default_rng(3)
+    a = [(rng.normal(size=3), rng.normal(size=3), 0.05) for _ in range(6)] + [(np.ones(3), np.ones(3), 0.02)]
+    b = [(rng.normal(size=3), rng.normal(size=3), 0.03) for _ in range(5)] + [(np.zeros(3), np.zeros(3), 0.01)]
+    gap, i, j = clearance(a, b)
+    slow = min((segment_distance(p1, q1, p2, q2) - r1 - r2, k, m)
+               for k, (p1, q1, r1) in enumerate(a) for m, (p2, q2, r2) in enumerate(b))
+    assert gap == pytest.approx(slow[0], abs=1e-9) and (i, j) == slow[1:]

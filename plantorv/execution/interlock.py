@@ -43,7 +43,6 @@ class Interlock:
         self._flight: dict[str, list[arm_body.Capsule]] = {}  # arm → the sweep of the move it is making
         self.waiting: dict[str, str] = {}  # arm → the arm it waits for
         self._home: dict[str, TcpPose] = {}
-        self.waits = 0  # moves held back, for the report
         self._swept: dict[str, tuple[tuple[float, ...], list[arm_body.Capsule] | None]] = {}  # arm → (key, sweep)
 
     @property
@@ -106,7 +105,7 @@ class Interlock:
         for other in list(self._flight):  # an arm whose move has ended no longer claims its sweep
             if self._move_ended(other):
                 del self._flight[other]
-        for a in self.robots:  # before any arm has moved: where each starts is where it makes way to
+        for a in self.robots:  # before any arm has moved: where each starts sets its tucked spot
             self.home(a)
         # A waiting arm asks again every tick: its sweep is the same while it and its target stay put.
         q = self._joints(arm)
@@ -122,7 +121,6 @@ class Interlock:
             theirs = self._flight.get(other) or self.body(other)
             if theirs is not None and arm_body.clearance(mine, theirs)[0] < MARGIN_M:
                 if self.waiting.get(arm) != other:
-                    self.waits += 1
                     log.info("%s waits: its move would come within %.0f mm of %s", arm, MARGIN_M * 1000, other)
                 self.waiting[arm] = other
                 return other
@@ -138,7 +136,7 @@ class Interlock:
             return True
 
     def way_back(self, arm: str) -> bool:
-        """Whether ``arm`` should first go back to where it started: it waits for an arm that waits for it,
+        """Whether ``arm`` should first draw back to its tucked spot: it waits for an arm that waits for it,
         and is the later of the two in name order."""
         other = self.waiting.get(arm)
         return other is not None and self.waiting.get(other) == arm and arm > other

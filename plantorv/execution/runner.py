@@ -122,10 +122,11 @@ def execute_plan(
     if belief is not None:
         belief.tray_arrivals, belief.stack_arrivals = tray_arrivals(plan), stack_arrivals(plan)
     clock_robot = next(iter(robots.values()))
+    cfg = motion or MotionConfig()
     ctx = ExecContext(
-        namespace=new_namespace(), robots=robots, belief=belief, motion=motion or MotionConfig(),
+        namespace=new_namespace(), robots=robots, belief=belief, motion=cfg,
         speed_m_s=speed, accel_m_s2=accel, clock=clock_robot.clock,
-        interlock=Interlock(robots, (motion or MotionConfig()).tcp_offset_m) if len(robots) > 1 else None,
+        interlock=Interlock(robots, cfg.tcp_offset_m) if len(robots) > 1 else None,
     )
     compiled = compile_plan(plan, ctx)
     tree = py_trees.trees.BehaviourTree(compiled.root)

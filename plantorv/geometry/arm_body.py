@@ -33,33 +33,9 @@ def arm_capsules(q: np.ndarray | tuple[float, ...], T_world_base: np.ndarray, tc
     return caps
 
 
-def segment_distance(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> float:
-    """Shortest distance between segments p1–q1 and p2–q2 (Ericson, Real-Time Collision Detection 5.1.9)."""
-    d1, d2, r = q1 - p1, q2 - p2, p1 - p2
-    a, e, f = float(d1 @ d1), float(d2 @ d2), float(d2 @ r)
-    eps = 1e-12
-    if a <= eps and e <= eps:
-        return float(np.linalg.norm(r))
-    if a <= eps:
-        s, t = 0.0, min(max(f / e, 0.0), 1.0)
-    else:
-        c = float(d1 @ r)
-        if e <= eps:
-            s, t = min(max(-c / a, 0.0), 1.0), 0.0
-        else:
-            b = float(d1 @ d2)
-            denom = a * e - b * b
-            s = min(max((b * f - c * e) / denom, 0.0), 1.0) if denom > eps else 0.0
-            t = (b * s + f) / e
-            if t < 0.0:
-                s, t = min(max(-c / a, 0.0), 1.0), 0.0
-            elif t > 1.0:
-                s, t = min(max((b - c) / a, 0.0), 1.0), 1.0
-    return float(np.linalg.norm((p1 + d1 * s) - (p2 + d2 * t)))
-
-
-def _pair_distances(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> np.ndarray:
-    """:func:`segment_distance` for every pair of rows at once ((n, 3) arrays, the same n)."""
+def segment_distances(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> np.ndarray:
+    """Shortest distance between segments p1[k]–q1[k] and p2[k]–q2[k] for every row k ((n, 3) arrays),
+    after Ericson, Real-Time Collision Detection 5.1.9, batched."""
     d1, d2, r = q1 - p1, q2 - p2, p1 - p2
     a, e = np.einsum("ij,ij->i", d1, d1), np.einsum("ij,ij->i", d2, d2)
     b, c, f = np.einsum("ij,ij->i", d1, d2), np.einsum("ij,ij->i", d1, r), np.einsum("ij,ij->i", d2, r)
@@ -88,9 +64,14 @@ def clearance(a: Sequence[Capsule], b: Sequence[Capsule]) -> tuple[float, int, i
     pb, qb, rb = (np.array([c[k] for c in b], dtype=float) for k in range(3))
     n, m = len(a), len(b)
     ii, jj = np.repeat(np.arange(n), m), np.tile(np.arange(m), n)
-    gaps = _pair_distances(pa[ii], qa[ii], pb[jj], qb[jj]) - ra[ii] - rb[jj]
+    gaps = segment_distances(pa[ii], qa[ii], pb[jj], qb[jj]) - ra[ii] - rb[jj]
     k = int(np.argmin(gaps))
     return float(gaps[k]), int(ii[k]), int(jj[k])
+
+
+def segment_distance(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> float:
+    """Shortest distance between segments p1–q1 and p2–q2."""
+    return float(segment_distances(*(np.asarray(v, dtype=float)[None] for v in (p1, q1, p2, q2)))[0])
 
 
 PART_NAMES = ("base", "upper arm", "forearm", "wrist 1", "wrist 2", "wrist 3", "gripper")  # by capsule index

@@ -14,9 +14,9 @@ beside what stays, the graspable objects the goal names nowhere leave, largest f
 room: :func:`check_capacity` returns their ``on_table`` atoms for the goal (the caller adds them and says
 so) rather than refusing — the plan is told which, instead of juggling any resident out and back in. A
 tray that takes all that enters beside everything in it now, whichever grasp carries each object, has
-room for the plan (:func:`make_room` adds ``room(T)``: the state's room is judged for the scene's largest objects).
-Trays whose
-turn is unknown (no base-frame outline) are not checked here; ``room(T)`` and execution still are.
+room for the plan (:func:`make_room` adds ``room(T)``: the state's room is judged for the scene's
+largest objects). Trays whose turn is unknown (no base-frame outline) are not checked here; ``room(T)``
+and execution still are.
 """
 
 from __future__ import annotations
@@ -154,9 +154,7 @@ class _Room:
         left_out: list[str] = []
         while True:
             kept = [s for s in self.staying if s not in left_out]
-            near = _near(self.scene, self.tray, {self.scene_of[s].id for s in self.entering} | {self.tray.id}
-                         | {self.scene_of[s].id for s in self.inside if s not in kept})
-            obstacles = [(self.scene_of[s], self.by_sym[s].type) for s in kept if s in self.scene_of] + near
+            obstacles = self._obstacles(kept, [s for s in self.inside if s not in kept])
             got = fits(self.tray, [self.scene_of[s] for s in measured], obstacles)
             if got is None or len(got) >= len(measured) or len(left_out) == len(self.movable):
                 return left_out, kept, got
@@ -165,12 +163,14 @@ class _Room:
     def surely_fits(self, entering: list[str]) -> bool:
         """Whether the floor takes all of ``entering`` beside everything in the tray now (the plan may put
         them in before a resident that the goal sends elsewhere leaves), whichever grasp carries each."""
-        there = [s for s in self.inside if s not in entering]
-        near = _near(self.scene, self.tray, {self.scene_of[s].id for s in self.entering} | {self.tray.id}
-                     | {self.scene_of[s].id for s in self.inside})
-        obstacles = [(self.scene_of[s], self.by_sym[s].type) for s in there if s in self.scene_of] + near
+        obstacles = self._obstacles([s for s in self.inside if s not in entering], self.inside)
         got = fits(self.tray, [self.scene_of[s] for s in entering], obstacles, every_grip=True)
         return got is not None and len(got) >= len(entering)
+
+    def _obstacles(self, there: list[str], unseen: list[str]) -> list[tuple[SceneObject, str]]:
+        """``there`` (in the tray) and the neighbours near its rim, leaving out what enters and ``unseen``."""
+        near = _near(self.scene, self.tray, {self.scene_of[s].id for s in (*self.entering, *unseen)} | {self.tray.id})
+        return [(self.scene_of[s], self.by_sym[s].type) for s in there if s in self.scene_of] + near
 
 
 def _near(scene: Scene, tray: SceneObject, skip: set[str]) -> list[tuple[SceneObject, str]]:

@@ -53,7 +53,7 @@ def test_segment_distance_matches_hand_cases() -> None:
     assert segment_distance(o, o, np.array([0.0, 0.0, 2.0]), np.array([0.0, 0.0, 2.0])) == pytest.approx(2.0)  # two points
 
 
-def test_facing_arms_at_home_are_clear_and_one_arm_is_not_its_own_obstacle() -> None:
+def test_facing_arms_at_home_are_clear_and_the_gripper_hangs_from_the_flange() -> None:
     a, b = _facing_pair()
     gap, _, _ = clearance(a.body(), b.body())
     assert 0.05 < gap < 0.3
@@ -125,11 +125,18 @@ class _Inert(Interlock):
         return False
 
 
-def test_the_batched_clearance_matches_pair_by_pair_distances() -> None:
+def _sampled_distance(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> float:
+    """Brute force: the closest of 801 points along each segment."""
+    u = np.linspace(0.0, 1.0, 801)[:, None]
+    a, b = p1 + u * (q1 - p1), p2 + u * (q2 - p2)
+    return float(np.min(np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2)))
+
+
+def test_the_batched_clearance_matches_brute_force_distances() -> None:
     rng = np.random.default_rng(3)
     a = [(rng.normal(size=3), rng.normal(size=3), 0.05) for _ in range(6)] + [(np.ones(3), np.ones(3), 0.02)]
     b = [(rng.normal(size=3), rng.normal(size=3), 0.03) for _ in range(5)] + [(np.zeros(3), np.zeros(3), 0.01)]
     gap, i, j = clearance(a, b)
-    slow = min((segment_distance(p1, q1, p2, q2) - r1 - r2, k, m)
+    slow = min((_sampled_distance(p1, q1, p2, q2) - r1 - r2, k, m)
                for k, (p1, q1, r1) in enumerate(a) for m, (p2, q2, r2) in enumerate(b))
-    assert gap == pytest.approx(slow[0], abs=1e-9) and (i, j) == slow[1:]
+    assert gap == pytest.approx(slow[0], abs=5e-3) and gap <= slow[0] + 1e-9 and (i, j) == slow[1:]
